@@ -1,0 +1,84 @@
+//! The one trait a unit implements. Everything FMI-specific (state machine, argument checks,
+//! value-reference lookup, logging, FMU state handling, panics) lives in the shell, not here.
+
+use crate::log::Log;
+use crate::vars::VarTable;
+use serde::{de::DeserializeOwned, Serialize};
+use std::path::Path;
+
+/// Result of a unit call: `Err(message)` becomes fmi2Error with the message logged
+/// (category `logStatusError`).
+pub type UnitResult<T = ()> = Result<T, String>;
+
+/// A co-simulation unit behind the generic FMI 2.0 shell.
+///
+/// Field blocks: a variable of the table may have `len > 1`; it then owns `len` consecutive value
+/// references, one per grid cell in [`hotbed::grid`] order. Block calls get the variable's index
+/// in the table and the element range, so one fmi2GetReal over a block is one call here.
+pub trait Unit: Sized + Send + 'static {
+    /// `modelIdentifier` in the model description and the name of the shared library.
+    const MODEL_IDENTIFIER: &'static str;
+
+    /// The complete state, as saved by fmi2GetFMUstate and serialised by fmi2SerializeFMUstate.
+    /// Restoring it and stepping again must give bit-identical outputs.
+    type State: Clone + Serialize + DeserializeOwned + Send + 'static;
+
+    /// Build the unit from the FMU's `resources/` folder (fmuResourceLocation as a path).
+    fn instantiate(resources: Option<&Path>, log: &Log) -> UnitResult<Self>;
+
+    /// The variable table: generates modelDescription.xml and the value references, and the
+    /// GUID that fmi2Instantiate checks.
+    fn variables(&self) -> &VarTable;
+
+    /// fmi2SetupExperiment.
+    fn setup_experiment(&mut self, _start_time: f64, _stop_time: Option<f64>) -> UnitResult {
+        Ok(())
+    }
+    /// fmi2EnterInitializationMode.
+    fn enter_initialization(&mut self, _log: &Log) -> UnitResult {
+        Ok(())
+    }
+    /// fmi2ExitInitializationMode: parameters are final from here on.
+    fn exit_initialization(&mut self, _log: &Log) -> UnitResult {
+        Ok(())
+    }
+
+    /// Read elements `start .. start + out.len()` of Real variable `var` (index in the table).
+    fn get_real(&self, var: usize, start: usize, out: &mut [f64]) -> UnitResult;
+    /// Write elements of a Real variable. Input blocks are validated when stepping, so that a
+    /// bad value is reported with its field and cell and the step is refused.
+    fn set_real(&mut self, var: usize, start: usize, values: &[f64]) -> UnitResult;
+    fn get_integer(&self, _var: usize, _start: usize, _out: &mut [i32]) -> UnitResult {
+        Err("this unit has no Integer variables".into())
+    }
+    fn set_integer(&mut self, _var: usize, _start: usize, _values: &[i32]) -> UnitResult {
+        Err("this unit has no settable Integer variables".into())
+    }
+    fn get_boolean(&self, _var: usize, _start: usize, _out: &mut [bool]) -> UnitResult {
+        Err("this unit has no Boolean variables".into())
+    }
+    fn set_boolean(&mut self, _var: usize, _start: usize, _values: &[bool]) -> UnitResult {
+        Err("this unit has no settable Boolean variables".into())
+    }
+    fn get_string(&self, _var: usize) -> UnitResult<String> {
+        Err("this unit has no String variables".into())
+    }
+    fn set_string(&mut self, _var: usize, _value: &str) -> UnitResult {
+        Err("this unit has no settable String variables".into())
+    }
+
+    /// Unit time \[s\].
+    fn time(&self) -> f64;
+
+    /// Advance from `t` (equal to [`Unit::time`], checked by the shell) by `h > 0`.
+    /// On `Err` the unit's state must be as it was before the call.
+    fn do_step(&mut self, t: f64, h: f64, log: &Log) -> UnitResult;
+
+    /// fmi2Reset: back to the state right after instantiation.
+    fn reset(&mut self, log: &Log) -> UnitResult;
+
+    /// Snapshot of the complete state.
+    fn save_state(&self) -> Self::State;
+    /// Restore a snapshot taken by [`Unit::save_state`] (of this unit type and GUID).
+    fn restore_state(&mut self, state: &Self::State) -> UnitResult;
+}
