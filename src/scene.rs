@@ -211,8 +211,10 @@ pub enum Boundary {
         #[serde(default)]
         thermal: Thermal,
     },
-    /// Prescribed influx (flag 4): interstitial velocity \[m/s\] and temperature \[K\];
-    /// the density follows from the gas law.
+    /// Prescribed influx (flag 4): velocity \[m/s\] and temperature \[K\]; the density follows
+    /// from the gas law. The velocity is the SUPERFICIAL one (volume flux per unit face area,
+    /// eps u at the face): the mass flux entering is rho * velocity whatever the porosity next to
+    /// the face. The same holds for nozzles.
     Inflow {
         velocity: [f64; 3],
         #[serde(deserialize_with = "u::temperature")]
