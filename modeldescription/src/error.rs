@@ -52,3 +52,20 @@ impl Error {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_column_is_one_based_and_counts_characters() {
+        let s = "ab\ncé\nx";
+        assert_eq!(line_column(s, 0), (1, 1));
+        assert_eq!(line_column(s, 2), (1, 3));
+        assert_eq!(line_column(s, 3), (2, 1));
+        // 'x' is at byte 7 ("é" is two bytes) but column 1 of line 3.
+        assert_eq!(line_column(s, 7), (3, 1));
+        // Past the end clamps to the end.
+        assert_eq!(line_column(s, 100), (3, 2));
+    }
+}

@@ -508,3 +508,43 @@ impl ModelDescription {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip_and_stay_short() {
+        for v in [
+            0.0,
+            -0.0,
+            1.0,
+            0.1 + 0.2,
+            1e-300,
+            -1.7976931348623157e308,
+            f64::MIN_POSITIVE,
+            5e-324,
+            123456.789,
+            1e16,
+            1e-5,
+            9.999e-6,
+        ] {
+            let mut s = String::new();
+            format_f64(&mut s, v);
+            let back: f64 = s.parse().unwrap();
+            assert_eq!(back.to_bits(), v.to_bits(), "{v} -> {s}");
+            assert!(s.len() <= 24, "{v} written as {s}");
+        }
+        let mut s = String::new();
+        format_f64(&mut s, f64::NEG_INFINITY);
+        assert_eq!(s, "-INF");
+    }
+
+    #[test]
+    fn escaping_covers_markup_and_control_whitespace() {
+        let mut s = String::new();
+        escape_into(&mut s, "a<b>&\"c\"\n\td");
+        assert_eq!(s, "a&lt;b&gt;&amp;&quot;c&quot;&#10;&#9;d");
+        assert_eq!(quick_xml::escape::unescape(&s).unwrap(), "a<b>&\"c\"\n\td");
+    }
+}

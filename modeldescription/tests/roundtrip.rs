@@ -68,7 +68,11 @@ fn realistic_reads_every_part() {
     let h = md.variable_by_name("h").unwrap();
     assert_eq!(
         (h.causality, h.variability, h.initial),
-        (Causality::Local, Variability::Continuous, Some(Initial::Exact))
+        (
+            Causality::Local,
+            Variability::Continuous,
+            Some(Initial::Exact)
+        )
     );
     assert_eq!(h.real().unwrap().start, Some(1e-300));
     let dh = md.variable_by_name("der(h)").unwrap().real().unwrap();
@@ -104,10 +108,16 @@ fn realistic_reads_every_part() {
     );
     assert_eq!(out[1].dependencies, Some(vec![]));
     assert_eq!(out[2].dependencies, None);
-    assert_eq!(md.model_structure.derivatives[0].dependencies, Some(vec![9]));
+    assert_eq!(
+        md.model_structure.derivatives[0].dependencies,
+        Some(vec![9])
+    );
     let init = &md.model_structure.initial_unknowns;
     assert_eq!(
-        (init[0].dependencies.clone(), init[0].dependencies_kind.clone()),
+        (
+            init[0].dependencies.clone(),
+            init[0].dependencies_kind.clone()
+        ),
         (Some(vec![]), Some(vec![]))
     );
     assert_eq!(init[1].dependencies, None);
@@ -148,7 +158,9 @@ fn built_in_code_round_trips_and_validates() {
     );
     v.causality = Causality::Output;
     md.model_variables.push(v);
-    md.model_structure.outputs.push(Unknown::new(1, Some(vec![])));
+    md.model_structure
+        .outputs
+        .push(Unknown::new(1, Some(vec![])));
     md.validate().unwrap();
     let back = ModelDescription::from_xml(&md.to_xml()).unwrap();
     assert_eq!(back, md);
@@ -156,7 +168,10 @@ fn built_in_code_round_trips_and_validates() {
     // And validate() catches what the reader rejects.
     md.model_structure.outputs.push(Unknown::new(2, None));
     let err = md.validate().unwrap_err().to_string();
-    assert!(err.contains("in <Unknown>") && err.contains("index=\"2\""), "{err}");
+    assert!(
+        err.contains("in <Unknown>") && err.contains("index=\"2\""),
+        "{err}"
+    );
 }
 
 #[test]
