@@ -492,6 +492,8 @@ impl Scene {
     }
 
     /// Checks that serde cannot express: signs, ranges, and that the grid fits the box.
+    // `!(x > 0.0)` on purpose: it rejects NaN too.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn validate(&self, file: &str) -> Result<(), SceneError> {
         let bad = |key: &str, value: String, why: &str| {
             Err(SceneError::Invalid {
@@ -555,7 +557,11 @@ impl Scene {
             ("particles.beta_0", self.particles.beta_0),
         ] {
             if !(v > 0.0 && v <= 1.0) {
-                return bad(key, v.to_string(), "a restitution coefficient lies in (0, 1]");
+                return bad(
+                    key,
+                    v.to_string(),
+                    "a restitution coefficient lies in (0, 1]",
+                );
             }
         }
         if !(self.particles.friction >= 0.0) {

@@ -1,0 +1,127 @@
+//! `hotbed export`: write a scene's two FMUs.
+//!
+//! Each `<modelIdentifier>.fmu` holds `modelDescription.xml` (generated from the unit's own
+//! variable table, so XML and value references cannot drift), `binaries/linux64/<id>.so` (the
+//! cdylib built by `cargo build --release --workspace`) and `resources/` with `scene.toml` (and,
+//! for the DEM unit, the settled bed, so every instance starts from the same packed bed).
+
+use crate::master::archive;
+use crate::scene::Scene;
+use fmi2_shell::{Log, Unit};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    #[error("{0}")]
+    Io(String),
+    #[error("{unit}: {why}")]
+    Unit { unit: String, why: String },
+    #[error(
+        "cannot find {lib}: build the FMU libraries first with `cargo build --release --workspace` \
+         (looked in {looked}; or set HOTBED_LIB_DIR)"
+    )]
+    MissingLibrary { lib: String, looked: String },
+    #[error(transparent)]
+    Archive(#[from] archive::ArchiveError),
+}
+
+/// Folders where the unit libraries may be: $HOTBED_LIB_DIR, the executable's folder and its
+/// parent (`target/release/` both for the binary and, via `deps/`, for tests).
+pub fn library_dirs() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    if let Ok(d) = std::env::var("HOTBED_LIB_DIR") {
+        dirs.push(PathBuf::from(d));
+    }
+    if let Ok(exe) = std::env::current_exe() {
+        if let Some(d) = exe.parent() {
+            dirs.push(d.to_path_buf());
+            if let Some(p) = d.parent() {
+                dirs.push(p.to_path_buf());
+            }
+        }
+    }
+    dirs
+}
+
+/// Path of the built library `lib<id>.so`.
+pub fn find_library(model_identifier: &str) -> Result<PathBuf, ExportError> {
+    let lib = format!("lib{model_identifier}.so");
+    let dirs = library_dirs();
+    for d in &dirs {
+        let p = d.join(&lib);
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    Err(ExportError::MissingLibrary {
+        lib,
+        looked: dirs
+            .iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
+/// Extra files a unit ships in `resources/` besides `scene.toml`.
+pub type Resources = Vec<(String, Vec<u8>)>;
+
+/// Export unit `U` for `scene` into `out_dir/<id>.fmu`; `extra` are additional resources.
+pub fn export_unit<U: Unit>(
+    scene: &Scene,
+    extra: Resources,
+    out_dir: &Path,
+) -> Result<PathBuf, ExportError> {
+    let id = U::MODEL_IDENTIFIER;
+    let io = |e: std::io::Error| ExportError::Io(format!("{id}: {e}"));
+    // Stage the resources and build the unit from them, exactly as an importer will.
+    let stage = std::env::temp_dir().join(format!("hotbed-export-{}-{id}", std::process::id()));
+    let res = stage.join("resources");
+    let _ = std::fs::remove_dir_all(&stage);
+    std::fs::create_dir_all(&res).map_err(io)?;
+    let scene_text = scene.to_toml();
+    let mut files: Vec<(String, Vec<u8>)> = vec![(
+        "resources/scene.toml".into(),
+        scene_text.clone().into_bytes(),
+    )];
+    std::fs::write(res.join("scene.toml"), &scene_text).map_err(io)?;
+    for (name, bytes) in extra {
+        std::fs::write(res.join(&name), &bytes).map_err(io)?;
+        files.push((format!("resources/{name}"), bytes));
+    }
+    let unit = U::instantiate(Some(&res), &Log::silent()).map_err(|why| ExportError::Unit {
+        unit: id.into(),
+        why,
+    })?;
+    let _ = std::fs::remove_dir_all(&stage);
+    let xml = fmi2_shell::model_description_xml(
+        &unit,
+        &format!("{id}_{}", scene.name),
+        &format!("hotbed {id} unit for scene `{}`", scene.name),
+        Some(fmi2_shell::Experiment {
+            start_time: Some(0.0),
+            stop_time: Some(scene.time.t_end),
+            tolerance: None,
+            step_size: Some(scene.macro_step()),
+        }),
+    );
+    let lib = find_library(id)?;
+    let so = std::fs::read(&lib).map_err(|e| ExportError::Io(format!("{}: {e}", lib.display())))?;
+    files.insert(0, ("modelDescription.xml".into(), xml.into_bytes()));
+    files.insert(1, (format!("binaries/linux64/{id}.so"), so));
+    let path = out_dir.join(format!("{id}.fmu"));
+    archive::write_fmu(&path, &files)?;
+    Ok(path)
+}
+
+/// Export both units of `scene` into `out_dir`: `hotbed_gas.fmu` and `hotbed_dem.fmu`.
+pub fn export_scene(scene: &Scene, out_dir: &Path) -> Result<[PathBuf; 2], ExportError> {
+    let dem_res = crate::dem::export_resources(scene).map_err(|why| ExportError::Unit {
+        unit: "hotbed_dem".into(),
+        why,
+    })?;
+    Ok([
+        export_unit::<crate::gas::GasUnit>(scene, Vec::new(), out_dir)?,
+        export_unit::<crate::dem::DemUnit>(scene, dem_res, out_dir)?,
+    ])
+}

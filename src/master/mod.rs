@@ -1,0 +1,32 @@
+//! The Rust master: opens FMI 2.0 co-simulation FMUs, connects their field blocks and drives
+//! them with an interchangeable coupling scheme.
+
+pub mod archive;
+pub mod coupling;
+pub mod fmu;
+pub mod inprocess;
+pub mod unit;
+
+pub use coupling::{Connections, Scheme, StepReport, System};
+pub use fmu::{Fmu, FmuError, FmuInstance};
+pub use unit::{CoSimUnit, FmuUnit};
+
+#[derive(Debug, thiserror::Error)]
+pub enum MasterError {
+    #[error(transparent)]
+    Fmu(#[from] Box<FmuError>),
+    #[error("connection: {0}")]
+    Connection(String),
+    #[error("unit `{unit}` failed at t = {time} s: {source}")]
+    Unit {
+        unit: String,
+        time: f64,
+        source: Box<FmuError>,
+    },
+}
+
+impl From<FmuError> for MasterError {
+    fn from(e: FmuError) -> Self {
+        MasterError::Fmu(Box::new(e))
+    }
+}
