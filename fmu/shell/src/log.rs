@@ -74,10 +74,7 @@ impl Log {
         }
         self.debug
             && (self.enabled.is_empty()
-                || self
-                    .enabled
-                    .iter()
-                    .any(|c| c == category || c == "logAll"))
+                || self.enabled.iter().any(|c| c == category || c == "logAll"))
     }
     /// Log `message` under `category` at `level`.
     pub fn log(&self, level: Level, category: &str, message: &str) {

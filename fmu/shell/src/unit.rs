@@ -30,6 +30,13 @@ pub trait Unit: Sized + Send + 'static {
     /// GUID that fmi2Instantiate checks.
     fn variables(&self) -> &VarTable;
 
+    /// The GUID fmi2Instantiate compares with the master's `fmuGUID` (and the one to write
+    /// into modelDescription.xml). Default: [`VarTable::guid`] of the table alone; a unit whose
+    /// behaviour depends on a scene should return `self.variables().guid(scene_text)`.
+    fn guid(&self) -> String {
+        self.variables().guid("")
+    }
+
     /// fmi2SetupExperiment.
     fn setup_experiment(&mut self, _start_time: f64, _stop_time: Option<f64>) -> UnitResult {
         Ok(())
@@ -73,6 +80,11 @@ pub trait Unit: Sized + Send + 'static {
     /// Advance from `t` (equal to [`Unit::time`], checked by the shell) by `h > 0`.
     /// On `Err` the unit's state must be as it was before the call.
     fn do_step(&mut self, t: f64, h: f64, log: &Log) -> UnitResult;
+
+    /// fmi2Terminate: the simulation is over (flush output files, ...). Getters stay usable.
+    fn terminate(&mut self, _log: &Log) -> UnitResult {
+        Ok(())
+    }
 
     /// fmi2Reset: back to the state right after instantiation.
     fn reset(&mut self, log: &Log) -> UnitResult;
