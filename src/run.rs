@@ -303,7 +303,7 @@ impl Probe {
     }
     fn columns(&self) -> Vec<String> {
         let mut c: Vec<String> = self.scalars.iter().map(|s| s.1.clone()).collect();
-        c.extend(crate::analysis::bubble::SERIES_COLUMNS.iter().map(|s| s.to_string()));
+        c.extend(crate::report::BUBBLE_COLUMNS.iter().map(|s| s.to_string()));
         c
     }
     fn read(sys: &mut System, what: &Option<(usize, Vec<u32>)>) -> Result<Vec<f64>, RunError> {
@@ -341,7 +341,7 @@ impl Probe {
             values.push(v[0]);
         }
         let f = self.frame(sys, t)?;
-        values.extend(crate::analysis::bubble::series_values(&self.grid, &f.porosity, &f.t_gas));
+        values.extend(crate::report::bubble_values(&self.grid, &f.porosity, &f.t_gas));
         Ok(Row { t, values })
     }
 }

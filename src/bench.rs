@@ -1,0 +1,114 @@
+//! `hotbed bench ...`: benchmarks that print figures (nothing here is asserted).
+
+use crate::run::{run_scene, Frame, RunOptions};
+
+/// `hotbed bench gas`: time per fluid step and ICCG iterations per solve.
+pub fn gas() -> Result<(), String> {
+    crate::gas::bench::run_and_print()
+}
+
+/// `hotbed bench dem`: particle-steps per second on dense settled beds.
+pub fn dem(
+    particles: &[usize],
+    threads: &[usize],
+    steps: usize,
+    liggghts_data: Option<&std::path::Path>,
+) -> Result<(), String> {
+    crate::dem::bench::run_and_print(particles, threads, steps, liggghts_data)
+}
+
+fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {
+    RunOptions {
+        out_dir: Some(std::env::temp_dir().join(out)),
+        in_process,
+        quiet: true,
+        no_output: true,
+        t_end: Some(t_end),
+        ..Default::default()
+    }
+}
+
+/// `hotbed bench overhead`: the same scene coupled through the FMUs and in process.
+pub fn overhead(scene: &str, t_end: f64) -> Result<(), String> {
+    let s = crate::presets::load(scene).map_err(|e| e.to_string())?;
+    println!("FMI boundary cost on scene `{}`, {t_end} s simulated, scheme {}", s.name, s.coupling.scheme);
+    let mut best = [f64::INFINITY; 2];
+    let mut last: [Option<Frame>; 2] = [None, None];
+    for rep in 0..3 {
+        for (k, inproc) in [false, true].into_iter().enumerate() {
+            let r = run_scene(&s, &opts(&format!("hotbed-overhead-{k}"), inproc, t_end))
+                .map_err(|e| e.to_string())?;
+            best[k] = best[k].min(r.wall_seconds);
+            last[k] = r.last;
+            println!(
+                "  rep {rep}: {:<10} {:.3} s ({} macro steps)",
+                if inproc { "in-process" } else { "FMU" },
+                r.wall_seconds,
+                r.steps
+            );
+        }
+    }
+    println!("best of 3: FMU {:.3} s, in-process {:.3} s, overhead {:+.2} %", best[0], best[1], 100.0 * (best[0] / best[1] - 1.0));
+    if let (Some(a), Some(b)) = (&last[0], &last[1]) {
+        println!("max |T_gas difference| between the paths: {:e} K", max_diff(&a.t_gas, &b.t_gas));
+    }
+    Ok(())
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+/// Relative L2 difference of a field.
+fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
+    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
+    let den: f64 = b.iter().map(|y| y * y).sum();
+    (num / den.max(1e-300)).sqrt()
+}
+
+/// `hotbed bench coupling`: each scheme at several macro steps against a tight reference
+/// (iterative coupling at the fluid step with tolerance 1e-10).
+pub fn coupling_study(scene: &str, t_end: f64) -> Result<(), String> {
+    let mut s = crate::presets::load(scene).map_err(|e| e.to_string())?;
+    let dt = s.time.dt_fluid;
+    let mut reference = s.clone();
+    reference.coupling.tolerance = 1e-10;
+    reference.coupling.max_iterations = 30;
+    let mut o = opts("hotbed-coupling-ref", true, t_end);
+    o.scheme = Some("iterative".into());
+    o.macro_step = Some(dt);
+    let r = run_scene(&reference, &o).map_err(|e| e.to_string())?;
+    let rf = r.last.ok_or("reference run recorded nothing")?;
+    println!("coupling study on `{}` to t = {t_end} s; reference: iterative, h = dt_fluid = {dt} s, tol 1e-10 ({:.2} s)", s.name, r.wall_seconds);
+    println!("{:<26} {:>10} {:>12} {:>12} {:>9} {:>8}", "scheme", "h [s]", "err T_gas", "err eps", "time [s]", "iters");
+    for scheme in ["jacobi", "gauss_seidel_dem_first", "gauss_seidel_gas_first", "iterative"] {
+        for m in [1usize, 2, 4, 8] {
+            let h = dt * m as f64;
+            s.coupling.tolerance = 1e-6;
+            let mut o = opts("hotbed-coupling-run", true, t_end);
+            o.scheme = Some(scheme.into());
+            o.macro_step = Some(h);
+            match run_scene(&s, &o) {
+                Ok(run) => {
+                    let f = run.last.ok_or("run recorded nothing")?;
+                    let it = run.coupling_iterations.iter().sum::<usize>() as f64
+                        / run.coupling_iterations.len().max(1) as f64;
+                    let t_ref: Vec<f64> = rf.t_gas.iter().map(|t| t - s.gas.temperature).collect();
+                    let t_run: Vec<f64> = f.t_gas.iter().map(|t| t - s.gas.temperature).collect();
+                    println!(
+                        "{:<26} {:>10.2e} {:>12.3e} {:>12.3e} {:>9.2} {:>8.2}",
+                        scheme,
+                        h,
+                        rel_l2(&t_run, &t_ref),
+                        rel_l2(&f.porosity, &rf.porosity),
+                        run.wall_seconds,
+                        it
+                    );
+                }
+                Err(e) => println!("{scheme:<26} {h:>10.2e} failed: {e}"),
+            }
+        }
+    }
+    println!("errors: relative L2 over cells of (T_gas - T_init) and of porosity, at t_end");
+    Ok(())
+}

@@ -1,0 +1,396 @@
+//! What a run reports: the bubble columns of the time series, the summary (Scene A against the
+//! Schumann solution and a fine 1-D solve; Scene B bubble size, rise, decay fit, h_b and
+//! Davidson-Harrison) and the PNG plots.
+
+use crate::analysis::bubble::{bubble_mean_temperature, detect_bubble, BubbleOptions};
+use crate::analysis::fit::{bubble_h, fit_decay, DecayMethod, DecaySeries};
+use crate::analysis::schumann::{gunn_h, PackedBed, VelocityReading};
+use crate::analysis::{davidson, packed_bed_1d};
+use crate::grid::Grid;
+use crate::plot::{self, DepthSlice, Series};
+use crate::run::Record;
+use crate::scene::{Bed, Boundary, FluidModel, Scene};
+use serde_json::{json, Value};
+use std::path::Path;
+
+/// Universal gas constant \[J/(mol K)\].
+const R_GAS: f64 = 8.314_462_618;
+
+/// Bubble columns appended to every time-series row.
+pub const BUBBLE_COLUMNS: [&str; 5] = [
+    "bubble.found",
+    "bubble.diameter",
+    "bubble.x",
+    "bubble.z",
+    "bubble.T_mean",
+];
+
+/// Bubble detection (porosity > 0.75) on one frame: found, d_b \[m\], centre x, z \[m\], mean gas T \[K\].
+pub fn bubble_values(grid: &Grid, porosity: &[f64], t_gas: &[f64]) -> [f64; 5] {
+    let none = [0.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN];
+    if porosity.len() != grid.cells() || t_gas.len() != grid.cells() {
+        return none;
+    }
+    match detect_bubble(grid, porosity, &BubbleOptions::default()) {
+        Ok(Some(b)) => {
+            let tm = bubble_mean_temperature(grid, &b, t_gas, None).unwrap_or(f64::NAN);
+            [1.0, b.diameter, b.centre[0], b.centre[1], tm]
+        }
+        _ => none,
+    }
+}
+
+fn column<'a>(rec: &'a Record, name: &str) -> Option<impl Iterator<Item = (f64, f64)> + 'a> {
+    let c = rec.columns.iter().position(|c| c == name)?;
+    Some(rec.rows.iter().map(move |r| (r.t, r.values[c])))
+}
+
+/// The inflow temperature and superficial velocity through z_min.
+fn inflow(scene: &Scene) -> Option<(f64, f64)> {
+    match &scene.gas.boundaries.z_min {
+        Boundary::Inflow {
+            velocity,
+            temperature,
+        } => Some((*temperature, velocity[2])),
+        _ => None,
+    }
+}
+
+fn gas_density(scene: &Scene, t: f64) -> f64 {
+    match scene.gas.model {
+        FluidModel::ConstantDensity => scene.gas.density.unwrap_or(1.0),
+        FluidModel::IdealGas => scene.gas.pressure * scene.gas.molar_mass / (R_GAS * t),
+    }
+}
+
+/// Scene A: the packed bed's particle temperature profile against Schumann and a fine 1-D solve.
+pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
+    let Bed::CubicLattice { count, spacing, origin } = &scene.particles.bed else {
+        return None;
+    };
+    let (t_in, u_sup) = inflow(scene)?;
+    let grid = scene.domain.grid();
+    let t0 = scene.particles.temperature;
+    let z_bed = origin[2] + count[2] as f64 * spacing;
+    let dz = grid.dx()[2];
+    let k_bed = ((z_bed / dz).floor() as usize).min(grid.n[2]);
+    let layer_mean = |f: &[f64], k: usize| {
+        let mut s = 0.0;
+        let mut n = 0.0;
+        for j in 0..grid.n[1] {
+            for i in 0..grid.n[0] {
+                let v = f[grid.index(i, j, k)];
+                if v.is_finite() {
+                    s += v;
+                    n += 1.0;
+                }
+            }
+        }
+        s / n
+    };
+    let frame = rec.frames.first().or(rec.last.as_ref())?;
+    // Bed porosity from the mapped field, interior layers (away from the bed's ends).
+    let eps = (1..k_bed.saturating_sub(1))
+        .map(|k| layer_mean(&frame.porosity, k))
+        .sum::<f64>()
+        / (k_bed.saturating_sub(2)).max(1) as f64;
+    let rho = gas_density(scene, t0);
+    let d = scene.particles.diameter;
+    let h = gunn_h(
+        eps,
+        rho,
+        u_sup / eps,
+        d,
+        scene.gas.viscosity,
+        scene.gas.conductivity,
+        scene.gas.cp,
+    );
+    let bed = PackedBed {
+        eps,
+        u: u_sup,
+        reading: VelocityReading::Superficial,
+        d,
+        rho,
+        cp: scene.gas.cp,
+        rho_p: scene.particles.density,
+        cp_p: scene.particles.cp,
+        h,
+    };
+    let times: Vec<f64> = rec.frames.iter().map(|f| f.t).collect();
+    let fine = packed_bed_1d::solve(
+        &bed,
+        z_bed - origin[2],
+        4000,
+        packed_bed_1d::Scheme::Characteristics,
+        &times,
+    )
+    .ok()?;
+    let mut per_time = Vec::new();
+    for (f, prof) in rec.frames.iter().zip(&fine) {
+        let (mut max_a, mut sq_a, mut max_f, mut sq_f, mut n) = (0.0f64, 0.0, 0.0f64, 0.0, 0.0);
+        for k in 0..k_bed {
+            let z = (k as f64 + 0.5) * dz - origin[2];
+            let sim = (layer_mean(&f.t_solid, k) - t0) / (t_in - t0);
+            let ana = bed.solid_theta(z, f.t);
+            let idx = ((z / (z_bed - origin[2])) * prof.z.len() as f64) as usize;
+            let one_d = prof.solid[idx.min(prof.z.len() - 1)];
+            max_a = max_a.max((sim - ana).abs());
+            sq_a += (sim - ana).powi(2);
+            max_f = max_f.max((one_d - ana).abs());
+            sq_f += (one_d - ana).powi(2);
+            n += 1.0;
+        }
+        per_time.push(json!({
+            "t": f.t,
+            "max_abs_error_theta_p": max_a,
+            "rms_error_theta_p": (sq_a / n).sqrt(),
+            "fine_1d_max_abs_error": max_f,
+            "fine_1d_rms_error": (sq_f / n).sqrt(),
+        }));
+    }
+    Some(json!({
+        "velocity_reading": bed.reading_note(),
+        "bed_porosity_mapped": eps,
+        "h_gunn_W_m2K": h,
+        "thermal_front_speed_m_s": bed.thermal_front_speed(),
+        "bed_length_m": z_bed - origin[2],
+        "errors_vs_schumann": per_time,
+    }))
+}
+
+/// Scene B: bubble diameter, rise velocity, u0/U_b, the decay fit after t0, h_b and
+/// Davidson-Harrison side by side.
+pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
+    let noz = scene.gas.nozzles.first()?;
+    let (t_bg, u_bg) = inflow(scene)?;
+    let t_sw = noz.switch_time;
+    // The seed fits after t0 = 0.2 s for a 0.18 s injection: 0.02 s after the switch.
+    let t0 = t_sw + 0.02;
+    let rows: Vec<(f64, f64, f64, f64)> = {
+        let found: Vec<_> = column(rec, "bubble.found")?.collect();
+        let d: Vec<_> = column(rec, "bubble.diameter")?.collect();
+        let z: Vec<_> = column(rec, "bubble.z")?.collect();
+        let tm: Vec<_> = column(rec, "bubble.T_mean")?.collect();
+        (0..found.len())
+            .filter(|&n| found[n].1 > 0.5)
+            .map(|n| (found[n].0, d[n].1, z[n].1, tm[n].1))
+            .collect()
+    };
+    let after: Vec<_> = rows.iter().filter(|r| r.0 >= t0).copied().collect();
+    let mut out = json!({
+        "bubble_threshold_porosity": 0.75,
+        "samples_with_bubble": rows.len(),
+        "t0_s": t0,
+        "u_bg_m_s": u_bg,
+    });
+    if after.len() >= 3 {
+        let t: Vec<f64> = after.iter().map(|r| r.0).collect();
+        let z: Vec<f64> = after.iter().map(|r| r.2).collect();
+        if let Ok(fit) = crate::analysis::bubble::rise_velocity(&t, &z) {
+            out["rise_velocity_m_s"] = json!(fit.slope);
+            out["rise_velocity_se_m_s"] = json!(fit.slope_se);
+            if let Ok(rs) = crate::analysis::bubble::rise_summary(&fit, u_bg, 0.5) {
+                out["u0_over_ub"] = json!(rs.ratio);
+                out["u0_over_ub_se"] = json!(rs.ratio_se);
+            }
+        }
+    }
+    // Decay of the bubble's mean gas temperature, from the last sample before t0 onwards.
+    let first = rows.iter().rposition(|r| r.0 <= t0).unwrap_or(0);
+    let decay: Vec<_> = rows[first..].to_vec();
+    if decay.len() >= 3 && decay[0].0 <= t0 {
+        let series = DecaySeries {
+            t: decay.iter().map(|r| r.0).collect(),
+            t_bubble: decay.iter().map(|r| r.3).collect(),
+            t_background: t_bg,
+        };
+        if let Ok(fit) = fit_decay(&[series], t0, DecayMethod::LogLinear) {
+            let ds: Vec<f64> = decay.iter().map(|r| r.1).collect();
+            let d_b = ds.iter().sum::<f64>() / ds.len() as f64;
+            let d_se = (ds.iter().map(|d| (d - d_b).powi(2)).sum::<f64>() / ds.len() as f64).sqrt();
+            let t_mean = decay.iter().map(|r| r.3).sum::<f64>() / decay.len() as f64;
+            let rho = gas_density(scene, t_mean);
+            out["decay_rate_1_s"] = json!(fit.k);
+            out["decay_rate_se_1_s"] = json!(fit.k_se);
+            out["decay_points"] = json!(fit.n);
+            out["bubble_diameter_m"] = json!(d_b);
+            if let Ok((h, h_se)) = bubble_h(&fit, rho, scene.gas.cp, d_b, d_se) {
+                out["h_b_W_m2K"] = json!(h);
+                out["h_b_se_W_m2K"] = json!(h_se);
+            }
+            if let Ok(dh) = davidson::davidson_harrison(
+                u_bg,
+                rho,
+                scene.gas.cp,
+                scene.gas.conductivity,
+                davidson::G,
+                d_b,
+            ) {
+                out["h_davidson_harrison_W_m2K"] = json!(dh.total());
+                out["h_dh_convective_W_m2K"] = json!(dh.convective);
+                out["h_dh_conductive_W_m2K"] = json!(dh.conductive);
+            }
+        }
+    }
+    if let Ok(umf) = davidson::u_mf_wen_yu(
+        scene.particles.diameter,
+        scene.particles.density,
+        gas_density(scene, t_bg),
+        scene.gas.viscosity,
+        davidson::G,
+    ) {
+        out["u_mf_wen_yu_m_s"] = json!(umf);
+    }
+    Some(out)
+}
+
+/// The run's summary.
+pub fn summary(scene: &Scene, rec: &Record) -> Value {
+    let iters = &rec.coupling_iterations;
+    let mean_iter = iters.iter().sum::<usize>() as f64 / iters.len().max(1) as f64;
+    let mut s = json!({
+        "scene": scene.name,
+        "description": scene.description,
+        "scheme": scene.coupling.scheme,
+        "macro_step_s": scene.macro_step(),
+        "t_end_s": rec.steps as f64 * scene.macro_step(),
+        "macro_steps": rec.steps,
+        "wall_seconds": rec.wall_seconds,
+        "mean_coupling_iterations": mean_iter,
+    });
+    if let Some(last) = rec.rows.last() {
+        for (c, v) in rec.columns.iter().zip(&last.values) {
+            if !c.starts_with("bubble.") {
+                s["final"][c] = json!(v);
+            }
+        }
+    }
+    if let Some(a) = packed_bed_report(scene, rec) {
+        s["packed_bed"] = a;
+    }
+    if let Some(b) = bubble_report(scene, rec) {
+        s["bubble"] = b;
+    }
+    s
+}
+
+/// PNG plots: porosity and gas/particle temperature snapshots (seed Figs. 4-7), and the scene's
+/// own plots (bubble diameter and temperature against time; Scene A profiles).
+pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
+    let grid = scene.domain.grid();
+    let e = |e: plot::PlotError| e.to_string();
+    let frames: Vec<_> = rec
+        .frames
+        .iter()
+        .filter(|f| f.porosity.len() == grid.cells())
+        .collect();
+    if !frames.is_empty() {
+        let por: Vec<(f64, &[f64])> = frames.iter().map(|f| (f.t, f.porosity.as_slice())).collect();
+        plot::multi_snapshot_png(
+            &out.join("porosity_snapshots.png"),
+            &grid,
+            &por,
+            DepthSlice::Average,
+            Some((0.3, 1.0)),
+            "gas porosity",
+        )
+        .map_err(e)?;
+        let tg: Vec<(f64, &[f64])> = frames.iter().map(|f| (f.t, f.t_gas.as_slice())).collect();
+        if tg.iter().all(|(_, f)| f.len() == grid.cells()) {
+            plot::multi_snapshot_png(
+                &out.join("gas_temperature_snapshots.png"),
+                &grid,
+                &tg,
+                DepthSlice::Average,
+                None,
+                "gas temperature [K]",
+            )
+            .map_err(e)?;
+        }
+    }
+    if let (Some(d), Some(tm)) = (column(rec, "bubble.diameter"), column(rec, "bubble.T_mean")) {
+        let d: Vec<(f64, f64)> = d.filter(|p| p.1.is_finite()).map(|(t, v)| (t, v * 100.0)).collect();
+        let tm: Vec<(f64, f64)> = tm.filter(|p| p.1.is_finite()).collect();
+        if !d.is_empty() {
+            plot::line_plot_png(
+                &out.join("bubble_diameter.png"),
+                &[Series::points("effective diameter", d)],
+                "t [s]",
+                "d_b [cm]",
+                "bubble effective diameter (porosity > 0.75)",
+            )
+            .map_err(e)?;
+            plot::line_plot_png(
+                &out.join("bubble_temperature.png"),
+                &[Series::points("bubble mean gas T", tm)],
+                "t [s]",
+                "T [K]",
+                "bubble mean gas temperature",
+            )
+            .map_err(e)?;
+        }
+    }
+    if let (Bed::CubicLattice { count, spacing, origin }, Some((t_in, _))) =
+        (&scene.particles.bed, inflow(scene))
+    {
+        let dz = grid.dx()[2];
+        let z_bed = origin[2] + count[2] as f64 * spacing;
+        let k_bed = ((z_bed / dz).floor() as usize).min(grid.n[2]);
+        let t0 = scene.particles.temperature;
+        let mut series = Vec::new();
+        for f in &rec.frames {
+            let pts: Vec<(f64, f64)> = (0..k_bed)
+                .map(|k| {
+                    let mut s = 0.0;
+                    let mut n = 0.0;
+                    for j in 0..grid.n[1] {
+                        for i in 0..grid.n[0] {
+                            let v = f.t_solid[grid.index(i, j, k)];
+                            if v.is_finite() {
+                                s += v;
+                                n += 1.0;
+                            }
+                        }
+                    }
+                    ((k as f64 + 0.5) * dz, (s / n - t0) / (t_in - t0))
+                })
+                .collect();
+            series.push(Series::points(&format!("hotbed t = {:.1} s", f.t), pts));
+        }
+        if let Some(summary) = packed_bed_report(scene, rec) {
+            let eps = summary["bed_porosity_mapped"].as_f64().unwrap_or(0.49);
+            let h = summary["h_gunn_W_m2K"].as_f64().unwrap_or(1.0);
+            let bed = PackedBed {
+                eps,
+                u: inflow(scene).map(|x| x.1).unwrap_or(0.1),
+                reading: VelocityReading::Superficial,
+                d: scene.particles.diameter,
+                rho: gas_density(scene, t0),
+                cp: scene.gas.cp,
+                rho_p: scene.particles.density,
+                cp_p: scene.particles.cp,
+                h,
+            };
+            for f in &rec.frames {
+                let pts = (0..200)
+                    .map(|n| {
+                        let z = (n as f64 + 0.5) / 200.0 * (z_bed - origin[2]);
+                        (z + origin[2], bed.solid_theta(z, f.t))
+                    })
+                    .collect();
+                series.push(Series::line(&format!("Schumann t = {:.1} s", f.t), pts));
+            }
+        }
+        if !series.is_empty() {
+            plot::line_plot_png(
+                &out.join("particle_temperature_profiles.png"),
+                &series,
+                "z [m]",
+                "theta_p = (T_p - T_0)/(T_in - T_0)",
+                "packed bed: particle temperature along the bed",
+            )
+            .map_err(e)?;
+        }
+    }
+    Ok(())
+}
