@@ -15,15 +15,17 @@ fn grid() -> Grid {
 
 /// Porosity 0.4 with a disc of 0.9 of radius r centred at (xc, zc), same at every depth.
 fn disc_field(g: &Grid, xc: f64, zc: f64, r: f64) -> Vec<f64> {
-    let mut f = vec![0.4; g.cells()];
-    for c in 0..g.cells() {
-        let (i, j, k) = g.ijk(c);
-        let p = g.centre(i, j, k);
-        if (p[0] - xc).powi(2) + (p[2] - zc).powi(2) < r * r {
-            f[c] = 0.9;
-        }
-    }
-    f
+    (0..g.cells())
+        .map(|c| {
+            let (i, j, k) = g.ijk(c);
+            let p = g.centre(i, j, k);
+            if (p[0] - xc).powi(2) + (p[2] - zc).powi(2) < r * r {
+                0.9
+            } else {
+                0.4
+            }
+        })
+        .collect()
 }
 
 #[test]
@@ -42,7 +44,12 @@ fn disc_diameter_and_centre_are_recovered() {
         // of width <= dx/sqrt(2) on either side: |dA| <= 2 pi r dx / sqrt(2), so
         // |dd| = |dA| 2/(pi d) <= sqrt(2) dx worst case; lattice-point errors largely cancel, so
         // one cell is a strict but safe bound.
-        assert!((b.diameter - 2.0 * r).abs() < dx, "d = {} vs {}", b.diameter, 2.0 * r);
+        assert!(
+            (b.diameter - 2.0 * r).abs() < dx,
+            "d = {} vs {}",
+            b.diameter,
+            2.0 * r
+        );
         assert!((b.centre[0] - xc).abs() < 0.5 * dx && (b.centre[1] - zc).abs() < 0.5 * dx);
         assert!((b.volume - b.area * 0.015).abs() < 1e-15);
         assert_eq!(b.cells.len(), 2 * b.columns.len());
@@ -204,7 +211,12 @@ fn noisy_exponential_k_and_its_uncertainty() {
     let sd = (ks.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
     let se_mean = ses.iter().sum::<f64>() / n;
     // Linearised theory: sigma_k = sigma / sqrt(sum (tau e^{-k tau})^2).
-    let theory = sigma / taus.iter().map(|&t| (t * (-k * t).exp()).powi(2)).sum::<f64>().sqrt();
+    let theory = sigma
+        / taus
+            .iter()
+            .map(|&t| (t * (-k * t).exp()).powi(2))
+            .sum::<f64>()
+            .sqrt();
     println!("k mean {mean:.4}, scatter {sd:.4}, reported se {se_mean:.4}, theory {theory:.4}, within 3 se: {inside3}/200");
     // Unbiased to within 4 standard errors of the mean of 200 draws.
     assert!((mean - k).abs() < 4.0 * sd / n.sqrt());
@@ -245,7 +257,11 @@ fn wen_yu_minimum_fluidization_for_scene_b() {
         let c = -(2526.0 - rho) * G;
         (-b + (b * b - 4.0 * a * c).sqrt()) / (2.0 * a)
     };
-    println!("u_mf Wen-Yu {umf:.4}, Ergun e=0.40: {:.4}, e=0.42: {:.4}", ergun_umf(0.40), ergun_umf(0.42));
+    println!(
+        "u_mf Wen-Yu {umf:.4}, Ergun e=0.40: {:.4}, e=0.42: {:.4}",
+        ergun_umf(0.40),
+        ergun_umf(0.42)
+    );
     assert!(ergun_umf(0.40) < umf && umf < ergun_umf(0.42));
     // Small-Ar limit: u_mf -> d^2 (rho_p - rho) g / (1650 mu) (Stokes regime).
     let (d, rp) = (50e-6, 2526.0);

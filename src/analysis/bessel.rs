@@ -125,10 +125,12 @@ mod tests {
 
     #[test]
     fn large_argument_asymptotics() {
-        // i0e(x) = (1 + 1/(8x) + 9/(128 x^2) + ...) / sqrt(2 pi x); the next term is O(x^-3).
+        // i0e(x) = (1 + 1/(8x) + 9/(128 x^2) + 75/(1024 x^3) + ...) / sqrt(2 pi x); the next
+        // term is 0.11/x^4 ~ 1e-13 at x = 1e3.
         for &x in &[1e3, 1e4, 1e6] {
-            let asym = (1.0 + 1.0 / (8.0 * x) + 9.0 / (128.0 * x * x))
-                / (2.0 * std::f64::consts::PI * x).sqrt();
+            let asym =
+                (1.0 + 1.0 / (8.0 * x) + 9.0 / (128.0 * x * x) + 75.0 / (1024.0 * x * x * x))
+                    / (2.0 * std::f64::consts::PI * x).sqrt();
             assert!((i0e(x) / asym - 1.0).abs() < 1e-12);
         }
         assert_eq!(i0e(-2.5), i0e(2.5));

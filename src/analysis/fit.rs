@@ -58,7 +58,7 @@ pub fn weighted_linear_fit(x: &[f64], y: &[f64], w: &[f64]) -> Result<LineFit, A
     let xm = x.iter().zip(w).map(|(a, b)| a * b).sum::<f64>() / sw;
     let ym = y.iter().zip(w).map(|(a, b)| a * b).sum::<f64>() / sw;
     let sxx: f64 = x.iter().zip(w).map(|(a, b)| b * (a - xm).powi(2)).sum();
-    if !(sxx > 0.0) {
+    if sxx.is_nan() || sxx <= 0.0 {
         return Err(AnalysisError::Degenerate {
             what: "linear fit",
             why: "all x equal (or zero total weight)",
@@ -256,7 +256,7 @@ pub fn fit_decay_points(
                     jj += jac * jac;
                 }
                 jtj = jj;
-                if !(jj > 0.0) {
+                if jj.is_nan() || jj <= 0.0 {
                     return Err(AnalysisError::Degenerate {
                         what: "decay fit",
                         why: "no sensitivity to k (all tau = 0 or k huge)",

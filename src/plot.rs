@@ -1,0 +1,415 @@
+//! PNG figures: x-z heat maps of grid fields (seed Figs. 4-7) and line plots (particle
+//! temperature profile vs Schumann, bubble diameter vs t, ...).
+//!
+//! Text needs a font: plotters is built with its `ab_glyph` feature and a subset of DejaVu Sans
+//! shipped in `assets/fonts/` (licence beside it) is registered on first use, so plots render
+//! the same everywhere, with no system fonts.
+
+use crate::analysis::{check_field, AnalysisError};
+use crate::grid::Grid;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::path::Path;
+use std::sync::OnceLock;
+use thiserror::Error;
+
+/// Font shipped with the crate (DejaVu Sans, Basic Latin + Latin-1 + Greek subset).
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans-subset.ttf");
+const FAMILY: &str = "sans-serif";
+
+#[derive(Debug, Error)]
+pub enum PlotError {
+    #[error(transparent)]
+    Field(#[from] AnalysisError),
+    #[error("drawing `{path}` failed: {msg}")]
+    Draw { path: String, msg: String },
+    #[error("the embedded font could not be loaded")]
+    Font,
+    #[error("nothing to plot: {0}")]
+    Empty(&'static str),
+}
+
+fn ensure_font() -> Result<(), PlotError> {
+    static DONE: OnceLock<bool> = OnceLock::new();
+    let ok = *DONE.get_or_init(|| register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::Font)
+    }
+}
+
+fn draw_err(path: &Path) -> impl Fn(Box<dyn std::error::Error + '_>) -> PlotError + '_ {
+    move |e| PlotError::Draw {
+        path: path.display().to_string(),
+        msg: e.to_string(),
+    }
+}
+
+/// Map a plotters result into [`PlotError::Draw`] naming the file.
+macro_rules! tryd {
+    ($path:expr, $e:expr) => {
+        $e.map_err(|e| draw_err($path)(Box::new(e)))?
+    };
+}
+
+/// Which depth (y) cells a 2-D x-z picture shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DepthSlice {
+    /// Mean over all j.
+    Average,
+    /// j = ny / 2.
+    Middle,
+    /// A given j (clamped to the grid).
+    Index(usize),
+}
+
+/// The x-z plane of a field, index i + nx k.
+pub fn xz_plane(grid: &Grid, field: &[f64], slice: DepthSlice) -> Vec<f64> {
+    let [nx, ny, nz] = grid.n;
+    match slice {
+        DepthSlice::Average => crate::analysis::bubble::depth_average(grid, field),
+        DepthSlice::Middle | DepthSlice::Index(_) => {
+            let j = match slice {
+                DepthSlice::Index(j) => j.min(ny - 1),
+                _ => ny / 2,
+            };
+            (0..nz)
+                .flat_map(|k| (0..nx).map(move |i| (i, k)))
+                .map(|(i, k)| field[grid.index(i, j, k)])
+                .collect()
+        }
+    }
+}
+
+/// Viridis, 9 control points, linearly interpolated; `s` in [0, 1].
+pub fn viridis(s: f64) -> RGBColor {
+    const STOPS: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let s = if s.is_nan() { 0.0 } else { s.clamp(0.0, 1.0) } * (STOPS.len() - 1) as f64;
+    let i = (s.floor() as usize).min(STOPS.len() - 2);
+    let f = s - i as f64;
+    let lerp = |a: u8, b: u8| (a as f64 + f * (b as f64 - a as f64)).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    RGBColor(lerp(a.0, b.0), lerp(a.1, b.1), lerp(a.2, b.2))
+}
+
+/// Colour range: the given one, else min/max of the data (widened if flat).
+fn colour_range(range: Option<(f64, f64)>, data: &[&[f64]]) -> (f64, f64) {
+    let (lo, hi) = range.unwrap_or_else(|| {
+        data.iter()
+            .flat_map(|d| d.iter())
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+                (a.min(v), b.max(v))
+            })
+    });
+    if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 0.5, lo + 0.5)
+    }
+}
+
+const PANEL_H: u32 = 560;
+const BAR_W: u32 = 110;
+const TITLE_H: u32 = 40;
+
+/// Width of one heat-map panel of height [`PANEL_H`] with the grid's x/z aspect ratio.
+fn panel_width(grid: &Grid) -> u32 {
+    let plot_h = (PANEL_H - 70) as f64;
+    (plot_h * grid.size[0] / grid.size[2]).round() as u32 + 80
+}
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, plotters::coord::Shift>;
+
+fn draw_panel(
+    path: &Path,
+    area: &Area,
+    grid: &Grid,
+    plane: &[f64],
+    (lo, hi): (f64, f64),
+    caption: &str,
+) -> Result<(), PlotError> {
+    let [nx, _, nz] = grid.n;
+    let d = grid.dx();
+    let mut chart = tryd!(
+        path,
+        ChartBuilder::on(area)
+            .caption(caption, (FAMILY, 18))
+            .margin(6)
+            .x_label_area_size(40)
+            .y_label_area_size(48)
+            .build_cartesian_2d(0.0..grid.size[0], 0.0..grid.size[2])
+    );
+    tryd!(
+        path,
+        chart.draw_series(
+            (0..nz)
+                .flat_map(|k| (0..nx).map(move |i| (i, k)))
+                .map(|(i, k)| {
+                    let s = (plane[i + nx * k] - lo) / (hi - lo);
+                    let (x0, z0) = (i as f64 * d[0], k as f64 * d[2]);
+                    Rectangle::new([(x0, z0), (x0 + d[0], z0 + d[2])], viridis(s).filled())
+                })
+        )
+    );
+    tryd!(
+        path,
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x [m]")
+            .y_desc("z [m]")
+            .x_labels(3)
+            .y_labels(7)
+            .label_style((FAMILY, 13))
+            .axis_desc_style((FAMILY, 14))
+            .draw()
+    );
+    Ok(())
+}
+
+fn draw_colour_bar(path: &Path, area: &Area, (lo, hi): (f64, f64)) -> Result<(), PlotError> {
+    let mut bar = tryd!(
+        path,
+        ChartBuilder::on(area)
+            .margin_top(30)
+            .margin_bottom(34)
+            .margin_right(8)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..1.0, lo..hi)
+    );
+    let n = 128;
+    tryd!(
+        path,
+        bar.draw_series((0..n).map(|m| {
+            let (a, b) = (m as f64 / n as f64, (m + 1) as f64 / n as f64);
+            Rectangle::new(
+                [(0.0, lo + a * (hi - lo)), (1.0, lo + b * (hi - lo))],
+                viridis(0.5 * (a + b)).filled(),
+            )
+        }))
+    );
+    tryd!(
+        path,
+        bar.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_labels(8)
+            .label_style((FAMILY, 13))
+            .draw()
+    );
+    Ok(())
+}
+
+/// One x-z heat map of `field` (grid order) with a colour bar; `range` = (min, max) of the colour
+/// scale (None: the data's). Returns the image size (width, height) in pixels.
+pub fn field_snapshot_png(
+    path: &Path,
+    grid: &Grid,
+    field: &[f64],
+    slice: DepthSlice,
+    range: Option<(f64, f64)>,
+    title: &str,
+) -> Result<(u32, u32), PlotError> {
+    multi_snapshot_png(path, grid, &[(f64::NAN, field)], slice, range, title)
+}
+
+/// Side-by-side x-z heat maps of several frames `(t [s], field)` sharing one colour scale,
+/// each panel titled with its time (omitted where t is NaN). Returns (width, height) in pixels.
+pub fn multi_snapshot_png(
+    path: &Path,
+    grid: &Grid,
+    frames: &[(f64, &[f64])],
+    slice: DepthSlice,
+    range: Option<(f64, f64)>,
+    title: &str,
+) -> Result<(u32, u32), PlotError> {
+    if frames.is_empty() {
+        return Err(PlotError::Empty("no frames"));
+    }
+    for (_, f) in frames {
+        check_field("field", f, grid.cells())?;
+    }
+    ensure_font()?;
+    let planes: Vec<Vec<f64>> = frames
+        .iter()
+        .map(|(_, f)| xz_plane(grid, f, slice))
+        .collect();
+    let refs: Vec<&[f64]> = planes.iter().map(|p| p.as_slice()).collect();
+    let range = colour_range(range, &refs);
+    let pw = panel_width(grid);
+    let size = (pw * frames.len() as u32 + BAR_W, PANEL_H + TITLE_H);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    tryd!(path, root.fill(&WHITE));
+    let body = tryd!(path, root.titled(title, (FAMILY, 22)));
+    let (panels, bar) = body.split_horizontally(pw * frames.len() as u32);
+    let cols = panels.split_evenly((1, frames.len()));
+    for ((area, plane), (t, _)) in cols.iter().zip(&planes).zip(frames) {
+        let caption = if t.is_nan() {
+            String::new()
+        } else {
+            format!("t = {t:.3} s")
+        };
+        draw_panel(path, area, grid, plane, range, &caption)?;
+    }
+    draw_colour_bar(path, &bar, range)?;
+    tryd!(path, root.present());
+    Ok(size)
+}
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SeriesStyle {
+    Line,
+    Points,
+    LinePoints,
+}
+
+/// One labelled data series of a line plot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: SeriesStyle,
+}
+
+impl Series {
+    pub fn line(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            style: SeriesStyle::Line,
+        }
+    }
+    pub fn points(label: &str, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            label: label.into(),
+            points,
+            style: SeriesStyle::Points,
+        }
+    }
+}
+
+/// Image size of [`line_plot_png`].
+pub const LINE_PLOT_SIZE: (u32, u32) = (800, 560);
+
+fn palette(i: usize) -> RGBColor {
+    const C: [RGBColor; 6] = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+        RGBColor(0, 0, 0),
+    ];
+    C[i % C.len()]
+}
+
+/// Line/point plot of several series with a legend; axis ranges cover all finite points.
+/// Returns (width, height) in pixels.
+pub fn line_plot_png(
+    path: &Path,
+    series: &[Series],
+    x_label: &str,
+    y_label: &str,
+    title: &str,
+) -> Result<(u32, u32), PlotError> {
+    let finite = || {
+        series
+            .iter()
+            .flat_map(|s| s.points.iter())
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+    };
+    if finite().next().is_none() {
+        return Err(PlotError::Empty("no finite points"));
+    }
+    ensure_font()?;
+    let (mut x0, mut x1, mut y0, mut y1) = finite().fold(
+        (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ),
+        |(a, b, c, d), p| (a.min(p.0), b.max(p.0), c.min(p.1), d.max(p.1)),
+    );
+    let pad = |lo: &mut f64, hi: &mut f64| {
+        let w = if *hi > *lo { *hi - *lo } else { 1.0 };
+        *lo -= 0.04 * w;
+        *hi += 0.04 * w;
+    };
+    pad(&mut x0, &mut x1);
+    pad(&mut y0, &mut y1);
+    let root = BitMapBackend::new(path, LINE_PLOT_SIZE).into_drawing_area();
+    tryd!(path, root.fill(&WHITE));
+    let mut chart = tryd!(
+        path,
+        ChartBuilder::on(&root)
+            .caption(title, (FAMILY, 22))
+            .margin(12)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x0..x1, y0..y1)
+    );
+    tryd!(
+        path,
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .label_style((FAMILY, 14))
+            .axis_desc_style((FAMILY, 16))
+            .draw()
+    );
+    for (n, s) in series.iter().enumerate() {
+        let colour = palette(n);
+        let pts: Vec<(f64, f64)> = s
+            .points
+            .iter()
+            .copied()
+            .filter(|p| p.0.is_finite() && p.1.is_finite())
+            .collect();
+        let line = matches!(s.style, SeriesStyle::Line | SeriesStyle::LinePoints);
+        let dots = matches!(s.style, SeriesStyle::Points | SeriesStyle::LinePoints);
+        if line {
+            let ann = tryd!(
+                path,
+                chart.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+            );
+            ann.label(s.label.clone()).legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+        }
+        if dots {
+            let ann = tryd!(
+                path,
+                chart.draw_series(pts.iter().map(|&p| Circle::new(p, 3, colour.filled())),)
+            );
+            if !line {
+                ann.label(s.label.clone())
+                    .legend(move |(x, y)| Circle::new((x + 10, y), 3, colour.filled()));
+            }
+        }
+    }
+    tryd!(
+        path,
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font((FAMILY, 14))
+            .draw()
+    );
+    tryd!(path, root.present());
+    Ok(LINE_PLOT_SIZE)
+}
