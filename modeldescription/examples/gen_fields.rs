@@ -78,6 +78,12 @@ fn main() {
             md.model_variables.push(v);
         }
     }
+    // Outputs default to initial="calculated", so they are initial unknowns too.
+    md.model_structure.initial_unknowns = md
+        .expected_initial_unknowns()
+        .into_iter()
+        .map(|i| Unknown::new(i, Some(vec![])))
+        .collect();
     if let Err(e) = std::fs::write(&args[3], md.to_xml()) {
         eprintln!("cannot write {}: {e}", args[3]);
         std::process::exit(1);

@@ -129,6 +129,25 @@ impl ModelDescription {
         self.variables_with(Causality::Parameter)
     }
 
+    /// 1-based indices that `InitialUnknowns` must list (FMI 2.0 section 2.2.8, as fmpy checks):
+    /// outputs whose effective initial is approx or calculated, and calculated parameters
+    /// (states and derivatives of model exchange are not included).
+    pub fn expected_initial_unknowns(&self) -> Vec<u32> {
+        self.model_variables
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| match v.causality {
+                Causality::Output => matches!(
+                    v.effective_initial(),
+                    Some(Initial::Approx | Initial::Calculated)
+                ),
+                Causality::CalculatedParameter => true,
+                _ => false,
+            })
+            .map(|(i, _)| i as u32 + 1)
+            .collect()
+    }
+
     /// 1-based ModelStructure indices of the output variables (what `Outputs` must list).
     pub fn output_indices(&self) -> Vec<u32> {
         self.model_variables
@@ -159,6 +178,21 @@ impl ScalarVariable {
     /// The base type, i.e. which fmi2Get/Set family accesses it (Enumeration: Integer).
     pub fn base_type(&self) -> BaseType {
         self.kind.base_type()
+    }
+
+    /// `initial`, or its FMI 2.0 default for this causality and variability when absent
+    /// (`None` where initial is not allowed: inputs and the independent variable).
+    pub fn effective_initial(&self) -> Option<Initial> {
+        if self.initial.is_some() {
+            return self.initial;
+        }
+        match (self.causality, self.variability) {
+            (Causality::Input | Causality::Independent, _) => None,
+            (Causality::Parameter, _) => Some(Initial::Exact),
+            (Causality::CalculatedParameter, _) => Some(Initial::Calculated),
+            (Causality::Output | Causality::Local, Variability::Constant) => Some(Initial::Exact),
+            (Causality::Output | Causality::Local, _) => Some(Initial::Calculated),
+        }
     }
 
     /// The Real attributes, if this is a Real variable.

@@ -96,6 +96,13 @@ fn realistic_reads_every_part() {
         "regime"
     );
     assert_eq!(md.output_indices(), vec![3, 8, 11]);
+    // T_gas[1] is initial="exact"; regime (discrete) and mass_balance default to calculated.
+    assert_eq!(md.expected_initial_unknowns(), vec![8, 11]);
+    assert_eq!(
+        md.variable_by_name("nx").unwrap().effective_initial(),
+        Some(Initial::Exact)
+    );
+    assert_eq!(por.effective_initial(), None);
     assert_eq!(md.inputs().count(), 2);
     assert_eq!(md.parameters().count(), 3);
 
