@@ -42,7 +42,7 @@ pub const fmi2Fatal: fmi2Status = fmi2Status(4);
 pub const fmi2Pending: fmi2Status = fmi2Status(5);
 
 impl fmi2Status {
-    /// Name as in the standard, e.g. "fmi2Error"; "fmi2Status(<n>)" for an unknown value.
+    /// Name as in the standard, e.g. "fmi2Error"; `"fmi2Status(<n>)"` for an unknown value.
     pub fn name(self) -> String {
         match self.0 {
             0 => "fmi2OK".into(),

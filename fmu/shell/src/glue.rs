@@ -178,6 +178,8 @@ pub unsafe fn set_debug_logging<U: Unit>(
                         set.insert(n);
                     } else {
                         set.remove(&n);
+                        // "logAll" would switch the category back on.
+                        set.remove("logAll");
                     }
                 }
             }
@@ -876,7 +878,7 @@ pub unsafe fn do_step<U: Unit>(
             if (current - t).abs() > time_tolerance(current) {
                 return reject(format!(
                     "currentCommunicationPoint {current} differs from the unit time {t} \
-                     (by {:e} s, tolerance {:e} s)",
+                     (by {:.3e} s, tolerance {:.3e} s)",
                     current - t,
                     time_tolerance(current)
                 ));

@@ -7,6 +7,16 @@
 //! [`VarTable`] generates the value references and `modelDescription.xml`
 //! ([`VarTable::model_description`], [`model_description_xml`]).
 //!
+//! # Variables, value references, GUID
+//! Value references are numbered per base type (Real, Integer, Boolean, String), from 0,
+//! consecutively in table order; a block of `len` elements takes `len` consecutive references
+//! ([`VarTable::vr_map`]). fmi2Get/Set* split the references of a call into runs of
+//! consecutive elements of one variable and make one unit call per run (a whole field block
+//! in one `get_real`, written straight into the master's array). Block elements are named
+//! `name[k]`, `k` the 0-based cell index ([`NamingConvention::Flat`], the default) or 1-based
+//! ([`NamingConvention::Structured`]); a `len == 1` variable keeps its plain name. The GUID is
+//! [`Unit::guid`] (default [`VarTable::guid`]`("")`, FNV-1a 128 of the table and a scene text).
+//!
 //! # State machine
 //! The states of the FMI 2.0 co-simulation table: instantiated -> (fmi2EnterInitializationMode)
 //! initializationMode -> (fmi2ExitInitializationMode) stepComplete -> (fmi2Terminate)

@@ -13,7 +13,7 @@ pub type UnitResult<T = ()> = Result<T, String>;
 /// A co-simulation unit behind the generic FMI 2.0 shell.
 ///
 /// Field blocks: a variable of the table may have `len > 1`; it then owns `len` consecutive value
-/// references, one per grid cell in [`hotbed::grid`] order. Block calls get the variable's index
+/// references, one per grid cell in `hotbed::grid` order. Block calls get the variable's index
 /// in the table and the element range, so one fmi2GetReal over a block is one call here.
 pub trait Unit: Sized + Send + 'static {
     /// `modelIdentifier` in the model description and the name of the shared library.

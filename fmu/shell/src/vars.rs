@@ -290,7 +290,7 @@ impl VarTable {
         naming.element_name(&v.name, v.len, k)
     }
 
-    /// `(variable, element)` of a scalar-variable name under `naming` (e.g. "porosity[12]").
+    /// `(variable, element)` of a scalar-variable name under `naming` (e.g. `"porosity[12]"`).
     pub fn find_element(&self, name: &str, naming: NamingConvention) -> Option<(usize, usize)> {
         if let Some(i) = self.find(name) {
             if self.vars[i].len == 1 {
