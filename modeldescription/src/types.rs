@@ -199,16 +199,16 @@ pub struct Category {
     pub description: Option<String>,
 }
 
-/// `DefaultExperiment` [s].
+/// `DefaultExperiment` \[s\].
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DefaultExperiment {
-    /// `startTime` [s].
+    /// `startTime` \[s\].
     pub start_time: Option<f64>,
-    /// `stopTime` [s].
+    /// `stopTime` \[s\].
     pub stop_time: Option<f64>,
-    /// `tolerance` [-] (relative).
+    /// `tolerance` \[-\] (relative).
     pub tolerance: Option<f64>,
-    /// `stepSize` [s] (communication step).
+    /// `stepSize` \[s\] (communication step).
     pub step_size: Option<f64>,
 }
 
