@@ -190,6 +190,14 @@ fn model_description_parses_back_with_the_right_structure() {
         .iter()
         .all(|u| u.dependencies == Some(vec![])));
     assert_eq!(d.model_structure.initial_unknowns.len(), N + 1);
+    assert_eq!(
+        d.model_structure
+            .initial_unknowns
+            .iter()
+            .map(|u| u.index)
+            .collect::<Vec<_>>(),
+        d.expected_initial_unknowns()
+    );
     assert!(d
         .model_structure
         .initial_unknowns
