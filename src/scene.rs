@@ -551,7 +551,20 @@ impl Scene {
                 );
             }
         }
-        let _ = dx;
+        // CFD-DEM volume averaging needs cells larger than a particle.
+        for a in 0..3 {
+            if dx[a] < d_max {
+                return bad(
+                    &format!("domain.cells[{a}]"),
+                    self.domain.cells[a].to_string(),
+                    &format!(
+                        "the grid does not fit the box: cells of {:.4} m along {} are smaller than a particle (d = {d_max} m)",
+                        dx[a],
+                        ["x", "y", "z"][a]
+                    ),
+                );
+            }
+        }
         for (key, v) in [
             ("particles.e_n", self.particles.e_n),
             ("particles.beta_0", self.particles.beta_0),
@@ -608,7 +621,25 @@ impl Scene {
             }
         }
         for (n, noz) in self.gas.nozzles.iter().enumerate() {
-            if !["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"].contains(&noz.face.as_str())
+            let faces = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
+            if let Some(f) = faces.iter().position(|f| *f == noz.face) {
+                // Tangential axes of the face, in (a, b) order.
+                let (ta, tb) = match f / 2 {
+                    0 => (1, 2),
+                    1 => (0, 2),
+                    _ => (0, 1),
+                };
+                for (key, span, axis) in [("span_a", noz.span_a, ta), ("span_b", noz.span_b, tb)] {
+                    if !(span[0] >= 0.0 && span[1] > span[0] && span[1] <= ls[axis] * (1.0 + 1e-12)) {
+                        return bad(
+                            &format!("gas.nozzles[{n}].{key}"),
+                            format!("[{}, {}]", span[0], span[1]),
+                            &format!("must be an interval inside [0, {}] m", ls[axis]),
+                        );
+                    }
+                }
+            }
+            if !faces.contains(&noz.face.as_str())
             {
                 return bad(
                     &format!("gas.nozzles[{n}].face"),
