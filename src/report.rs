@@ -223,8 +223,8 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
                 rho,
                 scene.gas.cp,
                 scene.gas.conductivity,
-                davidson::G,
                 d_b,
+                davidson::G,
             ) {
                 out["h_davidson_harrison_W_m2K"] = json!(dh.total());
                 out["h_dh_convective_W_m2K"] = json!(dh.convective);
