@@ -1,0 +1,337 @@
+//! Making beds: a jittered lattice settled under gravity (`Bed::Fill`), a fixed cubic array
+//! (`Bed::CubicLattice`, scene A) or a file (`Bed::File`), and saving / loading settled beds.
+//!
+//! **Bed file** (text, version 1), particles in id order, full f64 precision (round-trips exactly):
+//!
+//! ```text
+//! hotbed-bed 1
+//! count <N>
+//! # id x y z vx vy vz wx wy wz diameter density temperature fixed
+//! 0 1.0e-3 ... 0
+//! ```
+//!
+//! An exported DEM FMU carries its settled bed as `resources/bed.dat` ([`BED_RESOURCE`]); the unit
+//! loads it at instantiation when present, else it builds the bed from the scene.
+
+use super::coupling::Kernel;
+use super::particles::Particles;
+use super::solver::{DemParams, DemSolver};
+use super::DemError;
+use crate::scene::{Bed, Scene};
+use std::io::Write;
+use std::path::Path;
+
+/// File name of a settled bed in an FMU's resources folder.
+pub const BED_RESOURCE: &str = "bed.dat";
+
+/// Porosity assumed when choosing how many particles fill a height (random close-ish packing).
+pub const FILL_POROSITY: f64 = 0.4;
+
+/// splitmix64: a tiny deterministic generator for the jitter and the size draw.
+pub struct Rng(pub u64);
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Diameters of `n` particles from the scene's size distribution (number fractions).
+fn diameters(scene: &Scene, n: usize, rng: &mut Rng) -> Vec<f64> {
+    let dist = &scene.particles.size_distribution;
+    let total: f64 = dist.iter().map(|p| p[1]).sum();
+    if dist.is_empty() || total <= 0.0 {
+        return vec![scene.particles.diameter; n];
+    }
+    (0..n)
+        .map(|_| {
+            let mut u = rng.uniform() * total;
+            for p in dist {
+                if u < p[1] {
+                    return p[0];
+                }
+                u -= p[1];
+            }
+            dist[dist.len() - 1][0]
+        })
+        .collect()
+}
+
+/// Mean particle volume of the scene's size distribution \[m3\].
+fn mean_volume(scene: &Scene) -> f64 {
+    let v = |d: f64| std::f64::consts::PI / 6.0 * d * d * d;
+    let dist = &scene.particles.size_distribution;
+    let total: f64 = dist.iter().map(|p| p[1]).sum();
+    if dist.is_empty() || total <= 0.0 {
+        v(scene.particles.diameter)
+    } else {
+        dist.iter().map(|p| p[1] * v(p[0])).sum::<f64>() / total
+    }
+}
+
+/// A jittered simple-cubic lattice of `n` particles from the box bottom up, spacing 1.1 d_max,
+/// jitter up to 0.025 d_max per coordinate (never overlapping).
+pub fn jittered_lattice(scene: &Scene, n: usize, seed: u64) -> Result<Particles, DemError> {
+    let d_max = scene.max_diameter();
+    let s = 1.1 * d_max;
+    let size = [scene.domain.lx, scene.domain.ly, scene.domain.lz];
+    let nx = ((size[0] - d_max) / s).floor() as usize + 1;
+    let ny = ((size[1] - d_max) / s).floor() as usize + 1;
+    let layer = nx * ny;
+    let layers = n.div_ceil(layer);
+    let top = d_max + (layers - 1) as f64 * s;
+    if top > size[2] {
+        return Err(DemError::Setup(format!(
+            "cannot place {n} particles of d = {d_max} m: the lattice needs a box {top:.4} m high, \
+             the box is {} m",
+            size[2]
+        )));
+    }
+    let mut rng = Rng(seed ^ 0x5EED);
+    let ds = diameters(scene, n, &mut rng);
+    let sp = &scene.particles;
+    let off = [
+        0.5 * (size[0] - (nx - 1) as f64 * s),
+        0.5 * (size[1] - (ny - 1) as f64 * s),
+        0.5 * d_max,
+    ];
+    let mut p = Particles::default();
+    for (k, d) in ds.iter().enumerate() {
+        let (i, j, l) = (k % nx, (k / nx) % ny, k / layer);
+        let mut jit = || (rng.uniform() - 0.5) * 0.05 * d_max;
+        let x = [
+            off[0] + i as f64 * s + jit(),
+            off[1] + j as f64 * s + jit(),
+            off[2] + l as f64 * s + jit().abs(),
+        ];
+        // Keep every sphere inside the box even with the jitter.
+        let x: [f64; 3] = std::array::from_fn(|a| x[a].clamp(0.5 * d, size[a] - 0.5 * d));
+        p.push(x, *d, sp.density, sp.temperature, false);
+    }
+    Ok(p)
+}
+
+/// Settle particles under gravity with no gas: the scene's contact law, a step of
+/// min(t_c/10, max(dt_dem, ...)) and linear velocity damping `damping` \[1/s\], until the kinetic
+/// energy per particle is below 1e-4 m g d (after a quarter of `settle_time`) or `settle_time`
+/// elapses. Velocities and spins are zeroed at the end.
+pub fn settle(
+    scene: &Scene,
+    particles: Particles,
+    settle_time: f64,
+    damping: f64,
+) -> Result<Particles, DemError> {
+    let mut params = DemParams::from_scene(scene);
+    params.damping = damping;
+    let kernel = Kernel::new(scene.domain.grid(), scene.particles.kernel_width.clamp(0.5, 3.5))
+        .map_err(DemError::Setup)?;
+    let mut s = DemSolver::with_params(params.clone(), particles, kernel.clone())?;
+    // The fastest step the seed's criterion allows.
+    params.dt = s.contact_time() / 10.0;
+    let particles = std::mem::take(&mut s.particles);
+    let mut s = DemSolver::with_params(params, particles, kernel)?;
+    let n = s.len().max(1) as f64;
+    let m = s.particles.mass.iter().sum::<f64>() / n;
+    let d = s.particles.diameter.iter().sum::<f64>() / n;
+    let g = scene.gas.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let ke_small = 1e-4 * m * g * d * n;
+    let steps = (settle_time / s.params.dt).ceil() as usize;
+    for k in 0..steps {
+        s.step()?;
+        if k % 200 == 199 && (k as f64) > 0.25 * steps as f64 && s.kinetic_energy() < ke_small {
+            break;
+        }
+    }
+    let mut p = s.particles;
+    for i in 0..p.len() {
+        p.v[i] = [0.0; 3];
+        p.w[i] = [0.0; 3];
+        p.force[i] = [0.0; 3];
+        p.torque[i] = [0.0; 3];
+    }
+    Ok(in_id_order(p))
+}
+
+/// The particles reordered by id.
+pub fn in_id_order(mut p: Particles) -> Particles {
+    let mut perm: Vec<u32> = (0..p.len() as u32).collect();
+    perm.sort_by_key(|&k| p.id[k as usize]);
+    p.permute(&perm);
+    p
+}
+
+/// Build the scene's bed. `scene_dir` resolves a relative `Bed::File` path.
+pub fn build_bed(scene: &Scene, scene_dir: Option<&Path>) -> Result<Particles, DemError> {
+    let sp = &scene.particles;
+    let mut p = match &sp.bed {
+        Bed::Fill {
+            height,
+            seed,
+            settle_time,
+        } => {
+            let area = scene.domain.lx * scene.domain.ly;
+            let n = ((1.0 - FILL_POROSITY) * area * height / mean_volume(scene)).round() as usize;
+            let lattice = jittered_lattice(scene, n.max(1), *seed)?;
+            settle(scene, lattice, *settle_time, 10.0)?
+        }
+        Bed::CubicLattice {
+            count,
+            spacing,
+            origin,
+        } => {
+            let mut p = Particles::default();
+            for k in 0..count[2] {
+                for j in 0..count[1] {
+                    for i in 0..count[0] {
+                        let x = [
+                            origin[0] + (i as f64 + 0.5) * spacing,
+                            origin[1] + (j as f64 + 0.5) * spacing,
+                            origin[2] + (k as f64 + 0.5) * spacing,
+                        ];
+                        p.push(x, sp.diameter, sp.density, sp.temperature, sp.fixed);
+                    }
+                }
+            }
+            p
+        }
+        Bed::File { path } => {
+            let full = match scene_dir {
+                Some(d) => d.join(path),
+                None => Path::new(path).to_path_buf(),
+            };
+            load_bed(&full)?
+        }
+    };
+    if sp.fixed {
+        for f in p.fixed.iter_mut() {
+            *f = true;
+        }
+        p.refresh_all();
+    }
+    Ok(p)
+}
+
+/// Write a bed file (see module doc).
+pub fn save_bed(path: &Path, p: &Particles) -> Result<(), DemError> {
+    let err = |e: std::io::Error| DemError::File {
+        file: path.display().to_string(),
+        why: e.to_string(),
+    };
+    let f = std::fs::File::create(path).map_err(err)?;
+    let mut w = std::io::BufWriter::new(f);
+    let p = in_id_order(p.clone());
+    writeln!(w, "hotbed-bed 1").map_err(err)?;
+    writeln!(w, "count {}", p.len()).map_err(err)?;
+    writeln!(
+        w,
+        "# id x y z vx vy vz wx wy wz diameter density temperature fixed"
+    )
+    .map_err(err)?;
+    for i in 0..p.len() {
+        let (x, v, o) = (p.x[i], p.v[i], p.w[i]);
+        writeln!(
+            w,
+            "{} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {:e} {}",
+            p.id[i],
+            x[0],
+            x[1],
+            x[2],
+            v[0],
+            v[1],
+            v[2],
+            o[0],
+            o[1],
+            o[2],
+            p.diameter[i],
+            p.density[i],
+            p.temperature[i],
+            p.fixed[i] as u8
+        )
+        .map_err(err)?;
+    }
+    w.flush().map_err(err)
+}
+
+/// Read a bed file written by [`save_bed`].
+pub fn load_bed(path: &Path) -> Result<Particles, DemError> {
+    let file = path.display().to_string();
+    let bad = |line: usize, why: String| DemError::File {
+        file: file.clone(),
+        why: format!("line {line}: {why}"),
+    };
+    let text = std::fs::read_to_string(path).map_err(|e| DemError::File {
+        file: file.clone(),
+        why: e.to_string(),
+    })?;
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, "hotbed-bed 1")) => {}
+        Some((_, l)) => {
+            return Err(bad(
+                1,
+                format!("header `{l}` is not `hotbed-bed 1` (not a bed file, or another version)"),
+            ))
+        }
+        None => return Err(bad(1, "empty file".into())),
+    }
+    let count: usize = match lines.next() {
+        Some((_, l)) if l.starts_with("count ") => l[6..]
+            .trim()
+            .parse()
+            .map_err(|_| bad(2, format!("bad count `{l}`")))?,
+        _ => return Err(bad(2, "missing `count N`".into())),
+    };
+    let mut p = Particles::default();
+    for (ln, l) in lines {
+        let l = l.trim();
+        if l.is_empty() || l.starts_with('#') {
+            continue;
+        }
+        let f: Vec<&str> = l.split_whitespace().collect();
+        if f.len() != 14 {
+            return Err(bad(ln + 1, format!("{} columns, expected 14", f.len())));
+        }
+        let num = |k: usize| -> Result<f64, DemError> {
+            f[k].parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(ln + 1, format!("column {} = `{}` is not a number", k + 1, f[k])))
+        };
+        let id: u32 = f[0]
+            .parse()
+            .map_err(|_| bad(ln + 1, format!("bad id `{}`", f[0])))?;
+        if id as usize != p.len() {
+            return Err(bad(
+                ln + 1,
+                format!("id {id}: ids must run 0, 1, 2, ... (expected {})", p.len()),
+            ));
+        }
+        let d = num(10)?;
+        let rho = num(11)?;
+        let t = num(12)?;
+        if !(d > 0.0 && rho > 0.0 && t > 0.0) {
+            return Err(bad(
+                ln + 1,
+                "diameter, density and temperature must be positive".into(),
+            ));
+        }
+        p.push([num(1)?, num(2)?, num(3)?], d, rho, t, f[13] == "1");
+        let i = p.len() - 1;
+        p.v[i] = [num(4)?, num(5)?, num(6)?];
+        p.w[i] = [num(7)?, num(8)?, num(9)?];
+    }
+    if p.len() != count {
+        return Err(bad(
+            2,
+            format!("count says {count} particles, the file holds {}", p.len()),
+        ));
+    }
+    Ok(p)
+}

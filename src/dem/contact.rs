@@ -1,0 +1,49 @@
+//! Contact laws behind one small trait: a new law is one new file plus a variant of
+//! [`ContactModel`].
+//!
+//! Conventions: `n` is the unit normal from particle i to its partner (a wall's partner point lies
+//! behind the wall), `overlap` = r_i + r_j - |x_j - x_i| > 0, `v_n` = (v_i - v_j)_contact . n is the
+//! approach speed (> 0 while approaching), `v_t` the tangential relative velocity of the contact
+//! point of i with respect to its partner, `xi` the tangential spring (history) of the pair.
+
+use super::vec3::V3;
+use serde::{Deserialize, Serialize};
+
+/// What a contact law needs to know about one contact.
+#[derive(Clone, Copy, Debug)]
+pub struct ContactInput {
+    /// Overlap delta \[m\] (> 0).
+    pub overlap: f64,
+    /// Approach speed along n \[m/s\].
+    pub v_n: f64,
+    /// Tangential relative velocity of the contact point \[m/s\].
+    pub v_t: V3,
+    /// Unit normal from i to its partner.
+    pub n: V3,
+    /// Effective mass m_i m_j/(m_i + m_j) (a wall: m_i) \[kg\].
+    pub m_eff: f64,
+    /// Time step \[s\].
+    pub dt: f64,
+}
+
+/// A contact law: the force on particle i, normal magnitude (> 0 = repulsive) and tangential
+/// vector, updating the tangential spring `xi` in place.
+pub trait ContactLaw {
+    fn force(&self, c: &ContactInput, xi: &mut V3) -> (f64, V3);
+    /// Duration of a binary contact for effective mass `m_eff` \[s\] (for the time-step check).
+    fn contact_time(&self, m_eff: f64) -> f64;
+}
+
+/// The contact laws available to a solver (enum dispatch keeps the force loop inlined).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ContactModel {
+    LinearSpringDashpot(super::linear_spring::LinearSpringDashpot),
+}
+
+impl ContactModel {
+    pub fn contact_time(&self, m_eff: f64) -> f64 {
+        match self {
+            ContactModel::LinearSpringDashpot(l) => l.contact_time(m_eff),
+        }
+    }
+}

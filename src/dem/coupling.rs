@@ -1,0 +1,276 @@
+//! Particle <-> grid mapping with one smoothed delta kernel, used both ways (seed Section 3).
+//!
+//! **Kernel**: a product of 1-D hat (tent) functions of half-width
+//! h = `kernel_width` x (largest cell size) (scene doc: 1 = a cell-sized hat), sampled at the cell
+//! centres and normalised per axis so that the weights of a particle sum to 1 to round-off; with
+//! `kernel_width = 1` on a cubic grid these are exactly the trilinear (cloud-in-cell) weights.
+//!
+//! **Walls**: the weight that falls on a cell centre outside the grid is reflected into its mirror
+//! cell (ghost -1 -> 0, -2 -> 1, n -> n-1, ...). That equals depositing a mirror image of every
+//! particle behind the wall, so a uniform packing has an unbiased porosity up to the wall.
+//!
+//! **Fields** (per unit cell volume, COMMON.md contract): porosity eps = 1 - sum_a V_a w_ac / V_c,
+//! beta = sum_a B_a w_ac / V_c with B_a = beta_a V_a/(1-eps_a), alpha = sum_a B_a v_a w_ac / V_c,
+//! heat_coeff = sum_a H_a w_ac / V_c and heat_source = sum_a H_a T_a w_ac / V_c, H_a = h_eff,a A_a.
+//! Since the weights of a particle sum to 1, total solid volume, drag momentum and heat are
+//! conserved exactly (to round-off) by the mapping.
+//!
+//! **grad p** at a particle: central differences of the cell-centred pressure at the cell centres
+//! (one-sided in the first and last cell of an axis, 0 on an axis with one cell), interpolated with
+//! the same kernel weights. A linear pressure field is reproduced exactly.
+//!
+//! The porosity is reported as mapped (it may be low in a dense bed with a narrow kernel); the drag
+//! and heat closures evaluate it clamped to [`EPS_MIN_CLOSURE`, 1].
+
+use crate::grid::Grid;
+use serde::{Deserialize, Serialize};
+
+/// Lower bound of the porosity fed to the drag and heat-transfer closures (not to the outputs).
+pub const EPS_MIN_CLOSURE: f64 = 0.2;
+
+/// At most this many cells per axis in a stencil (kernel half-width <= 3.5 cells).
+pub const MAX_AXIS: usize = 8;
+
+/// The smoothed delta kernel on a grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Kernel {
+    pub grid: Grid,
+    /// Half-width per axis, in cells of that axis.
+    pub half: [f64; 3],
+}
+
+/// 1-D weights of one axis: cell indices (already mirrored) and weights.
+#[derive(Clone, Copy, Debug)]
+pub struct Axis {
+    pub idx: [u32; MAX_AXIS],
+    pub w: [f64; MAX_AXIS],
+    pub n: usize,
+}
+
+fn mirror(mut c: i64, n: i64) -> usize {
+    loop {
+        if c < 0 {
+            c = -1 - c;
+        } else if c >= n {
+            c = 2 * n - 1 - c;
+        } else {
+            return c as usize;
+        }
+    }
+}
+
+impl Kernel {
+    /// `kernel_width` as in the scene: half-width in units of the largest cell size.
+    pub fn new(grid: Grid, kernel_width: f64) -> Result<Kernel, String> {
+        let dx = grid.dx();
+        let dmax = dx[0].max(dx[1]).max(dx[2]);
+        let half: [f64; 3] = std::array::from_fn(|a| kernel_width * dmax / dx[a]);
+        for (a, h) in half.iter().enumerate() {
+            if !(*h >= 0.5 && *h <= 3.5) {
+                return Err(format!(
+                    "particles.kernel_width = {kernel_width}: the kernel half-width along axis {a} \
+                     is {h:.3} cells; it must lie in [0.5, 3.5] cells"
+                ));
+            }
+        }
+        Ok(Kernel { grid, half })
+    }
+
+    /// Weights of axis `a` at coordinate `x` \[m\].
+    #[inline]
+    pub fn axis(&self, a: usize, x: f64) -> Axis {
+        let dx = self.grid.size[a] / self.grid.n[a] as f64;
+        let s = x / dx - 0.5; // position in cell-centre units
+        let h = self.half[a];
+        let lo = (s - h).floor() as i64 + 1;
+        let hi = (s + h).ceil() as i64 - 1;
+        let mut ax = Axis {
+            idx: [0; MAX_AXIS],
+            w: [0.0; MAX_AXIS],
+            n: 0,
+        };
+        let mut sum = 0.0;
+        for c in lo..=hi {
+            let w = 1.0 - ((c as f64 - s) / h).abs();
+            if w > 0.0 && ax.n < MAX_AXIS {
+                ax.idx[ax.n] = mirror(c, self.grid.n[a] as i64) as u32;
+                ax.w[ax.n] = w;
+                ax.n += 1;
+                sum += w;
+            }
+        }
+        if sum > 0.0 {
+            for w in ax.w[..ax.n].iter_mut() {
+                *w /= sum;
+            }
+        }
+        ax
+    }
+
+    /// Call `f(cell, weight)` for every cell of the stencil at `x`; the weights sum to 1.
+    #[inline]
+    pub fn for_each(&self, x: [f64; 3], mut f: impl FnMut(usize, f64)) {
+        let ax = self.axis(0, x[0]);
+        let ay = self.axis(1, x[1]);
+        let az = self.axis(2, x[2]);
+        let [nx, ny, _] = self.grid.n;
+        for k in 0..az.n {
+            for j in 0..ay.n {
+                let wjk = ay.w[j] * az.w[k];
+                let row = nx * (ay.idx[j] as usize + ny * az.idx[k] as usize);
+                for i in 0..ax.n {
+                    f(row + ax.idx[i] as usize, ax.w[i] * wjk);
+                }
+            }
+        }
+    }
+
+    /// Kernel-weighted value of a cell field at `x`.
+    #[inline]
+    pub fn interpolate(&self, field: &[f64], x: [f64; 3]) -> f64 {
+        let mut s = 0.0;
+        self.for_each(x, |c, w| s += w * field[c]);
+        s
+    }
+
+    /// Cell-centred gradient of a cell field (see module doc), one array per axis.
+    pub fn gradient(&self, p: &[f64]) -> [Vec<f64>; 3] {
+        let g = &self.grid;
+        let dx = g.dx();
+        let n = g.n;
+        let mut out: [Vec<f64>; 3] = std::array::from_fn(|_| vec![0.0; g.cells()]);
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    let c = g.index(i, j, k);
+                    let ijk = [i, j, k];
+                    for a in 0..3 {
+                        if n[a] < 2 {
+                            continue;
+                        }
+                        let at = |m: usize| {
+                            let mut q = ijk;
+                            q[a] = m;
+                            p[g.index(q[0], q[1], q[2])]
+                        };
+                        let m = ijk[a];
+                        out[a][c] = if m == 0 {
+                            (at(1) - at(0)) / dx[a]
+                        } else if m == n[a] - 1 {
+                            (at(m) - at(m - 1)) / dx[a]
+                        } else {
+                            (at(m + 1) - at(m - 1)) / (2.0 * dx[a])
+                        };
+                    }
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Gas fields at the cell centres (the DEM unit's inputs), grid order.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GasFields {
+    /// Interstitial gas velocity \[m/s\] per axis.
+    pub u: [Vec<f64>; 3],
+    /// Pressure \[Pa\].
+    pub p: Vec<f64>,
+    /// Temperature \[K\].
+    pub t: Vec<f64>,
+    /// Density \[kg/m3\].
+    pub rho: Vec<f64>,
+    /// Viscosity \[Pa s\], conductivity \[W/(m K)\], heat capacity \[J/(kg K)\] (uniform).
+    pub mu: f64,
+    pub k_f: f64,
+    pub cp: f64,
+}
+
+impl GasFields {
+    /// Uniform fields on `cells` cells.
+    #[allow(clippy::too_many_arguments)]
+    pub fn uniform(
+        cells: usize,
+        u: [f64; 3],
+        p: f64,
+        t: f64,
+        rho: f64,
+        mu: f64,
+        k_f: f64,
+        cp: f64,
+    ) -> GasFields {
+        GasFields {
+            u: std::array::from_fn(|a| vec![u[a]; cells]),
+            p: vec![p; cells],
+            t: vec![t; cells],
+            rho: vec![rho; cells],
+            mu,
+            k_f,
+            cp,
+        }
+    }
+
+    /// NaN, or a negative density or temperature => the field name and the cell.
+    pub fn validate(&self, grid: &Grid) -> Result<(), String> {
+        let named: [(&str, &Vec<f64>); 6] = [
+            ("u_gas_x", &self.u[0]),
+            ("u_gas_y", &self.u[1]),
+            ("u_gas_z", &self.u[2]),
+            ("p_gas", &self.p),
+            ("T_gas", &self.t),
+            ("rho_gas", &self.rho),
+        ];
+        for (name, f) in named {
+            if f.len() != grid.cells() {
+                return Err(format!(
+                    "input {name}: {} values for {} cells",
+                    f.len(),
+                    grid.cells()
+                ));
+            }
+            let positive = matches!(name, "T_gas" | "rho_gas");
+            for (c, v) in f.iter().enumerate() {
+                let bad = !v.is_finite() || (positive && *v <= 0.0);
+                if bad {
+                    let (i, j, k) = grid.ijk(c);
+                    return Err(format!(
+                        "input {name}[{c}] (cell i={i}, j={j}, k={k}) = {v}: {}",
+                        if positive {
+                            "must be a finite positive number"
+                        } else {
+                            "must be a finite number"
+                        }
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The DEM's output fields on the grid (grid order).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CouplingFields {
+    /// Gas volume fraction eps \[-\].
+    pub porosity: Vec<f64>,
+    /// beta \[kg/(m3 s)\].
+    pub beta: Vec<f64>,
+    /// alpha \[N/m3\] per axis.
+    pub alpha: [Vec<f64>; 3],
+    /// heat_source \[W/m3\].
+    pub heat_source: Vec<f64>,
+    /// heat_coeff \[W/(m3 K)\].
+    pub heat_coeff: Vec<f64>,
+}
+
+impl CouplingFields {
+    pub fn zeros(cells: usize) -> CouplingFields {
+        CouplingFields {
+            porosity: vec![1.0; cells],
+            beta: vec![0.0; cells],
+            alpha: std::array::from_fn(|_| vec![0.0; cells]),
+            heat_source: vec![0.0; cells],
+            heat_coeff: vec![0.0; cells],
+        }
+    }
+}

@@ -1,0 +1,119 @@
+//! Cundall-Strack linear spring-dashpot with a tangential spring and Coulomb sliding
+//! (seed Section 3.2, MODEL.md section 3).
+//!
+//!     F_n = k_n delta + eta_n v_n            (v_n = approach speed), clipped at 0 if `clip`
+//!     eta_n = 2 gamma(e_n) sqrt(m_eff k_n),  gamma(e) = -ln e / sqrt(pi^2 + ln^2 e)
+//!     F_t = -k_t xi - eta_t v_t,  eta_t = 2 gamma(beta_0) sqrt(2/7 m_eff k_t)
+//!     |F_t| <= mu_f F_n; when sliding F_t = -mu_f F_n t and the spring is reset to xi = -F_t / k_t.
+//!
+//! The tangential damping uses the tangential effective mass 2/7 m_eff of two solid spheres, the
+//! mass for which the seed's k_t makes the tangential period equal to the normal contact time, so
+//! that a sticking contact reverses its contact-point tangential velocity by beta_0.
+//!
+//! **Clipping** (`clip = true`, the default): the normal force is never attractive. The dashpot
+//! would otherwise pull the spheres together at the end of a contact; with clipping the realised
+//! restitution is larger than e_n (see [`LinearSpringDashpot::clipped_restitution`]) and the
+//! force ends a little before the overlap vanishes.
+
+use super::contact::{ContactInput, ContactLaw};
+use super::vec3::{axpy, dot, norm, norm2, scale, V3};
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LinearSpringDashpot {
+    /// Normal stiffness k_n \[N/m\].
+    pub k_n: f64,
+    /// Tangential stiffness k_t \[N/m\].
+    pub k_t: f64,
+    /// Normal restitution e_n.
+    pub e_n: f64,
+    /// Tangential restitution beta_0.
+    pub beta_0: f64,
+    /// Coulomb friction coefficient mu_f.
+    pub friction: f64,
+    /// Clip attractive normal forces to zero.
+    pub clip: bool,
+    /// Cached gamma(e_n), gamma(beta_0).
+    gamma_n: f64,
+    gamma_t: f64,
+}
+
+/// Damping ratio of a linear oscillator with restitution e: -ln e / sqrt(pi^2 + ln^2 e).
+pub fn damping_ratio(e: f64) -> f64 {
+    let l = e.ln();
+    -l / (PI * PI + l * l).sqrt()
+}
+
+impl LinearSpringDashpot {
+    pub fn new(k_n: f64, k_t: f64, e_n: f64, beta_0: f64, friction: f64) -> Self {
+        LinearSpringDashpot {
+            k_n,
+            k_t,
+            e_n,
+            beta_0,
+            friction,
+            clip: true,
+            gamma_n: damping_ratio(e_n),
+            gamma_t: damping_ratio(beta_0),
+        }
+    }
+
+    /// Normal damping eta_n \[kg/s\] for effective mass `m_eff`.
+    pub fn eta_n(&self, m_eff: f64) -> f64 {
+        2.0 * self.gamma_n * (m_eff * self.k_n).sqrt()
+    }
+
+    /// Restitution realised with a clipped normal force (analytic): the force vanishes when
+    /// delta'' = 0, i.e. at omega t* = pi - atan2(2 g w, w^2 - g^2) (g = eta/2m, w the damped
+    /// frequency), and the separation speed is frozen there: e* = e^{-g t*} |cos w t* - g/w sin w t*|.
+    pub fn clipped_restitution(&self, m_eff: f64) -> (f64, f64) {
+        let w0 = (self.k_n / m_eff).sqrt();
+        let g = self.gamma_n * w0;
+        let w = (w0 * w0 - g * g).sqrt();
+        let t_star = (PI - (2.0 * g * w).atan2(w * w - g * g)) / w;
+        let e = (-g * t_star).exp() * ((w * t_star).cos() - g / w * (w * t_star).sin()).abs();
+        (e, t_star)
+    }
+}
+
+impl ContactLaw for LinearSpringDashpot {
+    #[inline(always)]
+    fn force(&self, c: &ContactInput, xi: &mut V3) -> (f64, V3) {
+        let mut f_n = self.k_n * c.overlap + self.eta_n(c.m_eff) * c.v_n;
+        if self.clip && f_n < 0.0 {
+            f_n = 0.0;
+        }
+        // Rotate the spring into the current tangent plane, keeping its length.
+        let xn = dot(*xi, c.n);
+        if xn != 0.0 {
+            let len0 = norm2(*xi);
+            let mut t = axpy(*xi, -xn, c.n);
+            let len1 = norm2(t);
+            if len1 > 0.0 {
+                t = scale(t, (len0 / len1).sqrt());
+            }
+            *xi = t;
+        }
+        *xi = axpy(*xi, c.dt, c.v_t);
+        let eta_t = 2.0 * self.gamma_t * (2.0 / 7.0 * c.m_eff * self.k_t).sqrt();
+        let mut f_t = axpy(scale(*xi, -self.k_t), -eta_t, c.v_t);
+        let limit = self.friction * f_n.abs();
+        let ft = norm(f_t);
+        if ft > limit {
+            // Gross sliding: Coulomb force along the trial direction, spring at the limit.
+            f_t = if ft > 0.0 {
+                scale(f_t, limit / ft)
+            } else {
+                [0.0; 3]
+            };
+            *xi = scale(f_t, -1.0 / self.k_t);
+        }
+        (f_n, f_t)
+    }
+
+    fn contact_time(&self, m_eff: f64) -> f64 {
+        let l = self.e_n.ln();
+        (m_eff / self.k_n).sqrt() * (PI * PI + l * l).sqrt()
+    }
+}

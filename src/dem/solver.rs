@@ -1,0 +1,705 @@
+//! The DEM solver: forces, integration, sub-stepping and the exchange with the gas.
+//!
+//! One DEM step (dt = dt_fluid / dem_substeps):
+//! * `Euler` (seed, Hoomans et al. 1996): rebuild check, forces F(x^n, v^n), v += F/m dt,
+//!   x += v dt (symplectic Euler), w += T/I dt.
+//! * `VelocityVerlet`: v += F/m dt/2, x += v dt, rebuild check, F(x^{n+1}, v^{n+1/2}),
+//!   v += F/m dt/2 (the dashpot sees the half-step velocity, as in LIGGGHTS).
+//!
+//! Forces per particle: gravity m g, contacts, drag B_a (u_a - v_a) with B_a = beta_a V_a/(1-eps_a)
+//! re-evaluated every DEM step with the current slip, and -V_a grad p_a. The gas quantities at a
+//! particle are interpolated once per macro step (the gas fields are constant over it).
+//!
+//! Parallel force evaluation is deterministic for any thread count: contact forces are computed per
+//! list entry (each entry owned by one work block of [`BLOCK`] particles), then every particle
+//! gathers its own force from its entries and its reverse entries in a fixed order.
+
+use super::contact::{ContactInput, ContactLaw, ContactModel};
+use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
+use super::drag::DragModel;
+use super::heat::{effective_rate, gunn_nusselt};
+use super::linear_spring::LinearSpringDashpot;
+use super::neighbour::{Entry, NeighbourList, SearchBox, BLOCK, WALL_KEY0};
+use super::particles::Particles;
+use super::vec3::*;
+use super::DemError;
+use crate::scene::{Integrator, Scene};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+
+/// Largest overlap allowed, as a fraction of the smaller diameter.
+pub const MAX_OVERLAP_RATIO: f64 = 0.05;
+
+/// Physical and numerical settings of a solver.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemParams {
+    pub contact: ContactModel,
+    pub drag: DragModel,
+    pub integrator: Integrator,
+    /// DEM time step \[s\].
+    pub dt: f64,
+    /// Gravity \[m/s2\].
+    pub gravity: V3,
+    /// Box \[0, size\] \[m\]; its six faces are walls.
+    pub size: V3,
+    /// Verlet skin \[m\].
+    pub skin: f64,
+    /// Particle heat capacity Cp_p \[J/(kg K)\].
+    pub cp: f64,
+    /// Extra linear velocity damping \[1/s\] (bed settling only; 0 in a simulation).
+    pub damping: f64,
+}
+
+impl DemParams {
+    /// Settings from a scene.
+    pub fn from_scene(scene: &Scene) -> DemParams {
+        let sp = &scene.particles;
+        let d_min = sp
+            .size_distribution
+            .iter()
+            .map(|p| p[0])
+            .fold(sp.diameter, f64::min);
+        DemParams {
+            contact: ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
+                sp.k_n,
+                sp.k_t(),
+                sp.e_n,
+                sp.beta_0,
+                sp.friction,
+            )),
+            drag: DragModel::from_scene(sp.drag),
+            integrator: sp.integrator,
+            dt: scene.time.dt_dem(),
+            gravity: scene.gas.gravity,
+            size: [scene.domain.lx, scene.domain.ly, scene.domain.lz],
+            skin: sp.skin * d_min,
+            cp: sp.cp,
+            damping: 0.0,
+        }
+    }
+}
+
+/// Gas quantities interpolated to the particles for one macro step (particle order).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct GasAtParticles {
+    pub u: Vec<V3>,
+    pub grad_p: Vec<V3>,
+    pub rho: Vec<f64>,
+    /// Porosity at the particle, clamped for the closures.
+    pub eps: Vec<f64>,
+    pub mu: f64,
+}
+
+impl GasAtParticles {
+    fn permute(&mut self, perm: &[u32]) {
+        if self.u.is_empty() {
+            return;
+        }
+        self.u = perm.iter().map(|&k| self.u[k as usize]).collect();
+        self.grad_p = perm.iter().map(|&k| self.grad_p[k as usize]).collect();
+        self.rho = perm.iter().map(|&k| self.rho[k as usize]).collect();
+        self.eps = perm.iter().map(|&k| self.eps[k as usize]).collect();
+    }
+}
+
+/// The complete DEM state (Clone + serde: restoring it gives bit-identical continuations).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DemSolver {
+    pub params: DemParams,
+    pub particles: Particles,
+    pub list: NeighbourList,
+    pub kernel: Kernel,
+    /// Time \[s\].
+    pub time: f64,
+    /// DEM steps taken.
+    pub steps: u64,
+    /// Gas at the particles (empty: no gas).
+    pub gas: GasAtParticles,
+    /// h_eff A per particle \[W/K\] as used for the last coupling fields (particle order).
+    pub heat_rate: Vec<f64>,
+    heat_rate_valid: bool,
+    forces_valid: bool,
+    /// Largest overlap / d of the last force evaluation.
+    pub max_overlap_ratio: f64,
+    /// Time-step warnings found at construction.
+    pub warnings: Vec<String>,
+    all_fixed: bool,
+}
+
+impl DemSolver {
+    /// A solver for `scene` with the given particles (from [`super::bed`]).
+    pub fn new(scene: &Scene, particles: Particles) -> Result<DemSolver, DemError> {
+        let kernel =
+            Kernel::new(scene.domain.grid(), scene.particles.kernel_width).map_err(DemError::Setup)?;
+        DemSolver::with_params(DemParams::from_scene(scene), particles, kernel)
+    }
+
+    /// A solver from explicit settings.
+    pub fn with_params(
+        params: DemParams,
+        mut particles: Particles,
+        kernel: Kernel,
+    ) -> Result<DemSolver, DemError> {
+        particles.refresh_all();
+        let all_fixed = particles.fixed.iter().all(|f| *f);
+        let mut warnings = Vec::new();
+        for (i, x) in particles.x.iter().enumerate() {
+            for a in 0..3 {
+                if !(x[a] >= 0.0 && x[a] <= params.size[a]) {
+                    return Err(DemError::Setup(format!(
+                        "particle {} at ({:.6e}, {:.6e}, {:.6e}) m lies outside the box {:?} m",
+                        particles.id[i], x[0], x[1], x[2], params.size
+                    )));
+                }
+            }
+        }
+        if !all_fixed && !particles.is_empty() {
+            let m_min = particles
+                .mass
+                .iter()
+                .zip(&particles.fixed)
+                .filter(|(_, f)| !**f)
+                .map(|(m, _)| *m)
+                .fold(f64::INFINITY, f64::min);
+            let t_c = params.contact.contact_time(0.5 * m_min);
+            let dt = params.dt;
+            if dt > t_c / 5.0 {
+                return Err(DemError::Setup(format!(
+                    "DEM time step {dt:e} s exceeds t_c/5 = {:e} s (contact time t_c = {t_c:e} s \
+                     for the smallest particle, m = {m_min:e} kg); reduce dt_fluid or raise \
+                     dem_substeps",
+                    t_c / 5.0
+                )));
+            }
+            if dt > t_c / 10.0 {
+                warnings.push(format!(
+                    "DEM time step {dt:e} s exceeds t_c/10 = {:e} s (t_c = {t_c:e} s); the seed \
+                     uses t_c/10",
+                    t_c / 10.0
+                ));
+            }
+        }
+        let mut s = DemSolver {
+            params,
+            particles,
+            list: NeighbourList::default(),
+            kernel,
+            time: 0.0,
+            steps: 0,
+            gas: GasAtParticles::default(),
+            heat_rate: Vec::new(),
+            heat_rate_valid: false,
+            forces_valid: false,
+            max_overlap_ratio: 0.0,
+            warnings,
+            all_fixed,
+        };
+        s.rebuild();
+        Ok(s)
+    }
+
+    /// Contact time t_c for the smallest moving particle pair \[s\] (infinite if all fixed).
+    pub fn contact_time(&self) -> f64 {
+        let m_min = self
+            .particles
+            .mass
+            .iter()
+            .zip(&self.particles.fixed)
+            .filter(|(_, f)| !**f)
+            .map(|(m, _)| *m)
+            .fold(f64::INFINITY, f64::min);
+        self.params.contact.contact_time(0.5 * m_min)
+    }
+
+    fn search_box(&self) -> SearchBox {
+        SearchBox {
+            size: self.params.size,
+            skin: self.params.skin,
+            d_max: self
+                .particles
+                .diameter
+                .iter()
+                .cloned()
+                .fold(0.0, f64::max),
+        }
+    }
+
+    /// Force a neighbour-list rebuild (and spatial re-sort) now.
+    pub fn rebuild(&mut self) {
+        let g = self.search_box();
+        let perm = self.list.rebuild(&mut self.particles, &g);
+        self.gas.permute(&perm);
+        if self.heat_rate.len() == perm.len() {
+            self.heat_rate = perm.iter().map(|&k| self.heat_rate[k as usize]).collect();
+        }
+    }
+
+    fn maybe_rebuild(&mut self) {
+        if self.list.needs_rebuild(&self.particles, self.params.skin) {
+            self.rebuild();
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.particles.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.particles.is_empty()
+    }
+
+    /// Bytes held per particle (particle arrays, list, history, gas-at-particle arrays).
+    pub fn bytes_per_particle(&self) -> f64 {
+        let gas = self.gas.u.capacity() * 24
+            + self.gas.grad_p.capacity() * 24
+            + (self.gas.rho.capacity() + self.gas.eps.capacity() + self.heat_rate.capacity()) * 8;
+        (self.particles.bytes() + self.list.bytes() + gas) as f64 / self.len().max(1) as f64
+    }
+
+    /// Evaluate all forces and torques at the current positions and velocities.
+    pub fn compute_forces(&mut self) -> Result<(), DemError> {
+        let ContactModel::LinearSpringDashpot(law) = self.params.contact.clone();
+        self.compute_forces_with(&law)
+    }
+
+    fn compute_forces_with<L: ContactLaw + Sync>(&mut self, law: &L) -> Result<(), DemError> {
+        let n = self.particles.len();
+        let dt = self.params.dt;
+        let size = self.params.size;
+        // Phase A: contact force of every list entry, one block of particles per work item.
+        let worst3 = {
+            let p = &self.particles;
+            let start = &self.list.start;
+            let mut blocks: Vec<(usize, &mut [Entry])> = Vec::with_capacity(n.div_ceil(BLOCK));
+            let mut rest: &mut [Entry] = &mut self.list.entries;
+            for b in 0..n.div_ceil(BLOCK) {
+                let lo = start[b * BLOCK] as usize;
+                let hi = start[((b + 1) * BLOCK).min(n)] as usize;
+                let (a, r) = rest.split_at_mut(hi - lo);
+                blocks.push((b, a));
+                rest = r;
+            }
+            blocks
+                .into_par_iter()
+                .map(|(b, ent)| {
+                    let mut worst = (0.0f64, u32::MAX, u32::MAX);
+                    let base = start[b * BLOCK] as usize;
+                    for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                        let es = &mut ent[start[i] as usize - base..start[i + 1] as usize - base];
+                        let xi = p.x[i];
+                        let vi = p.v[i];
+                        let wi = p.w[i];
+                        let ri = 0.5 * p.diameter[i];
+                        let inv_i = p.inv_mass[i];
+                        for e in es.iter_mut() {
+                            let (nrm, overlap, vrel, m_eff, d_min) = if e.j < WALL_KEY0 {
+                                let j = e.j as usize;
+                                let dvec = sub(p.x[j], xi);
+                                let rj = 0.5 * p.diameter[j];
+                                let rs = ri + rj;
+                                let dist2 = norm2(dvec);
+                                if dist2 >= rs * rs {
+                                    *e = Entry {
+                                        j: e.j,
+                                        key: e.key,
+                                        ..Entry::default()
+                                    };
+                                    continue;
+                                }
+                                let dist = dist2.sqrt();
+                                let nrm = scale(dvec, 1.0 / dist);
+                                let rw = axpy(scale(wi, ri), rj, p.w[j]);
+                                let vrel = add(sub(vi, p.v[j]), cross(rw, nrm));
+                                let m_eff = 1.0 / (inv_i + p.inv_mass[j]);
+                                (nrm, rs - dist, vrel, m_eff, 2.0 * ri.min(rj))
+                            } else {
+                                let w = (e.j - WALL_KEY0) as usize;
+                                let a = w / 2;
+                                let (gap, sign) = if w.is_multiple_of(2) {
+                                    (xi[a], -1.0)
+                                } else {
+                                    (size[a] - xi[a], 1.0)
+                                };
+                                if gap >= ri {
+                                    *e = Entry {
+                                        j: e.j,
+                                        key: e.key,
+                                        ..Entry::default()
+                                    };
+                                    continue;
+                                }
+                                let mut nrm = [0.0; 3];
+                                nrm[a] = sign;
+                                let rw = scale(wi, ri);
+                                let vrel = add(vi, cross(rw, nrm));
+                                (nrm, ri - gap, vrel, 1.0 / inv_i, 2.0 * ri)
+                            };
+                            let v_n = dot(vrel, nrm);
+                            let v_t = axpy(vrel, -v_n, nrm);
+                            let c = ContactInput {
+                                overlap,
+                                v_n,
+                                v_t,
+                                n: nrm,
+                                m_eff,
+                                dt,
+                            };
+                            let (f_n, f_t) = law.force(&c, &mut e.xi);
+                            e.f = axpy(f_t, -f_n, nrm);
+                            e.c = cross(nrm, f_t);
+                            let ratio = overlap / d_min;
+                            if ratio > worst.0 {
+                                worst = (ratio, p.id[i], e.key);
+                            }
+                        }
+                    }
+                    worst
+                })
+                .reduce(
+                    || (0.0, u32::MAX, u32::MAX),
+                    |a, b| {
+                        // Ties broken by ids: the result does not depend on the split.
+                        if b.0 > a.0 || (b.0 == a.0 && (b.1, b.2) < (a.1, a.2)) {
+                            b
+                        } else {
+                            a
+                        }
+                    },
+                )
+        };
+        let (max_ratio, worst) = (worst3.0, (worst3.1, worst3.2));
+        self.max_overlap_ratio = max_ratio;
+
+        // Phase B: every particle gathers its own force (fixed order) plus body and gas forces.
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        {
+            let p = &self.particles;
+            let list = &self.list;
+            let g = self.params.gravity;
+            let gas = &self.gas;
+            let has_gas = !gas.u.is_empty();
+            let drag = self.params.drag;
+            let damping = self.params.damping;
+            force
+                .par_iter_mut()
+                .zip(torque.par_iter_mut())
+                .enumerate()
+                .with_min_len(BLOCK)
+                .for_each(|(i, (f, t))| {
+                    let mut fs = scale(g, p.mass[i]);
+                    let mut cs = [0.0; 3];
+                    for e in &list.entries[list.start[i] as usize..list.start[i + 1] as usize] {
+                        fs = add(fs, e.f);
+                        cs = add(cs, e.c);
+                    }
+                    for &k in &list.rev[list.rev_start[i] as usize..list.rev_start[i + 1] as usize]
+                    {
+                        let e = &list.entries[k as usize];
+                        fs = sub(fs, e.f);
+                        cs = add(cs, e.c);
+                    }
+                    if has_gas {
+                        let vol = p.volume(i);
+                        let slip = sub(gas.u[i], p.v[i]);
+                        let b = vol
+                            * drag.beta_per_solid(
+                                gas.eps[i],
+                                gas.rho[i],
+                                gas.mu,
+                                norm(slip),
+                                p.diameter[i],
+                            );
+                        fs = axpy(fs, b, slip);
+                        fs = axpy(fs, -vol, gas.grad_p[i]);
+                    }
+                    if damping > 0.0 {
+                        fs = axpy(fs, -damping * p.mass[i], p.v[i]);
+                    }
+                    *f = fs;
+                    *t = scale(cs, 0.5 * p.diameter[i]);
+                });
+        }
+        self.particles.force = force;
+        self.particles.torque = torque;
+        self.forces_valid = true;
+        if max_ratio > MAX_OVERLAP_RATIO {
+            let (a, b) = worst;
+            let partner = if b >= WALL_KEY0 {
+                format!(
+                    "wall {}",
+                    ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"][(b - WALL_KEY0) as usize]
+                )
+            } else {
+                format!("particle {b}")
+            };
+            return Err(DemError::Overlap(format!(
+                "t = {:.9} s: particle {a} overlaps {partner} by {:.2} % of its diameter (limit \
+                 {:.0} %): the time step is too large or the stiffness too low",
+                self.time,
+                100.0 * max_ratio,
+                100.0 * MAX_OVERLAP_RATIO
+            )));
+        }
+        Ok(())
+    }
+
+    /// v += F/m h, w += T/I h for every moving particle.
+    fn kick(&mut self, h: f64) {
+        let p = &mut self.particles;
+        let (f, t, im, ii) = (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia);
+        p.v.par_iter_mut()
+            .zip(p.w.par_iter_mut())
+            .enumerate()
+            .with_min_len(BLOCK)
+            .for_each(|(i, (v, w))| {
+                *v = axpy(*v, h * im[i], f[i]);
+                *w = axpy(*w, h * ii[i], t[i]);
+            });
+    }
+
+    /// x += v h, then check that every particle is still inside the box.
+    fn drift(&mut self, h: f64) -> Result<(), DemError> {
+        let p = &mut self.particles;
+        let v = &p.v;
+        p.x.par_iter_mut()
+            .enumerate()
+            .with_min_len(BLOCK)
+            .for_each(|(i, x)| *x = axpy(*x, h, v[i]));
+        let size = self.params.size;
+        let out = p
+            .x
+            .par_iter()
+            .with_min_len(BLOCK)
+            .position_first(|x| (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a])));
+        if let Some(i) = out {
+            let x = p.x[i];
+            return Err(DemError::Escaped(format!(
+                "t = {:.9} s: particle {} left the box at ({:.6e}, {:.6e}, {:.6e}) m",
+                self.time + self.params.dt,
+                p.id[i],
+                x[0],
+                x[1],
+                x[2]
+            )));
+        }
+        Ok(())
+    }
+
+    /// One DEM step of `params.dt`.
+    pub fn step(&mut self) -> Result<(), DemError> {
+        let dt = self.params.dt;
+        if self.all_fixed {
+            self.time += dt;
+            self.steps += 1;
+            return Ok(());
+        }
+        match self.params.integrator {
+            Integrator::Euler => {
+                self.maybe_rebuild();
+                self.compute_forces()?;
+                self.kick(dt);
+                self.drift(dt)?;
+            }
+            Integrator::VelocityVerlet => {
+                if !self.forces_valid {
+                    self.maybe_rebuild();
+                    self.compute_forces()?;
+                }
+                self.kick(0.5 * dt);
+                self.drift(dt)?;
+                self.maybe_rebuild();
+                self.compute_forces()?;
+                self.kick(0.5 * dt);
+            }
+        }
+        self.time += dt;
+        self.steps += 1;
+        Ok(())
+    }
+
+    /// Number of DEM steps in a communication step `h`, or an error if `h` is not a whole multiple.
+    pub fn substeps(&self, h: f64) -> Result<usize, DemError> {
+        let r = h / self.params.dt;
+        let n = r.round();
+        if n < 1.0 || r.is_nan() || (r - n).abs() > 1e-6 {
+            return Err(DemError::Step(format!(
+                "communication step {h:e} s is not a whole multiple of the DEM step {:e} s \
+                 (ratio {r})",
+                self.params.dt
+            )));
+        }
+        Ok(n as usize)
+    }
+
+    /// Interpolate the gas to the particles (weights at the current positions) and store what
+    /// the drag needs; returns the interpolated gas temperature per particle.
+    fn interpolate_gas(&mut self, gas: &GasFields) -> Vec<f64> {
+        let porosity = self.porosity();
+        let grad = self.kernel.gradient(&gas.p);
+        let k = &self.kernel;
+        let p = &self.particles;
+        let n = p.len();
+        type Row = (V3, V3, f64, f64, f64);
+        let rows: Vec<Row> = (0..n)
+            .into_par_iter()
+            .with_min_len(BLOCK)
+            .map(|i| {
+                let mut r: Row = ([0.0; 3], [0.0; 3], 0.0, 0.0, 0.0);
+                k.for_each(p.x[i], |c, w| {
+                    for (a, ga) in grad.iter().enumerate() {
+                        r.0[a] += w * gas.u[a][c];
+                        r.1[a] += w * ga[c];
+                    }
+                    r.2 += w * gas.rho[c];
+                    r.3 += w * porosity[c];
+                    r.4 += w * gas.t[c];
+                });
+                r
+            })
+            .collect();
+        self.gas = GasAtParticles {
+            u: rows.iter().map(|r| r.0).collect(),
+            grad_p: rows.iter().map(|r| r.1).collect(),
+            rho: rows.iter().map(|r| r.2).collect(),
+            eps: rows.iter().map(|r| r.3.clamp(EPS_MIN_CLOSURE, 1.0)).collect(),
+            mu: gas.mu,
+        };
+        rows.iter().map(|r| r.4).collect()
+    }
+
+    /// Porosity field of the current particles (true mapped value, not clamped).
+    pub fn porosity(&self) -> Vec<f64> {
+        let g = &self.kernel.grid;
+        let vc = g.cell_volume();
+        let mut solid = vec![0.0; g.cells()];
+        let p = &self.particles;
+        for i in 0..p.len() {
+            let vol = p.volume(i);
+            self.kernel.for_each(p.x[i], |c, w| solid[c] += w * vol);
+        }
+        solid.iter().map(|s| 1.0 - s / vc).collect()
+    }
+
+    /// The coupling fields for the gas from the current state and gas fields, for a macro step
+    /// `dt_macro`; also fixes the particle heat rates used by the next [`DemSolver::advance`].
+    pub fn coupling_fields(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
+        let _ = self.interpolate_gas(gas);
+        let g = self.kernel.grid;
+        let vc = g.cell_volume();
+        let mut out = CouplingFields::zeros(g.cells());
+        out.porosity = self.porosity();
+        let p = &self.particles;
+        let n = p.len();
+        let pr = gas.mu * gas.cp / gas.k_f;
+        let drag = self.params.drag;
+        let cp_p = self.params.cp;
+        let gp = &self.gas;
+        // Per particle: B_a = beta V/(1-eps) and H_a = h_eff A.
+        let bh: Vec<(f64, f64)> = (0..n)
+            .into_par_iter()
+            .with_min_len(BLOCK)
+            .map(|i| {
+                let d = p.diameter[i];
+                let slip = norm(sub(gp.u[i], p.v[i]));
+                let eps = gp.eps[i];
+                let b = p.volume(i) * drag.beta_per_solid(eps, gp.rho[i], gas.mu, slip, d);
+                let re = eps * gp.rho[i] * slip * d / gas.mu;
+                let h = gunn_nusselt(eps, re, pr) * gas.k_f / d;
+                let m_cp = p.mass[i] * cp_p;
+                (b, effective_rate(h * PI * d * d, m_cp, dt_macro))
+            })
+            .collect();
+        for (i, &(b, h)) in bh.iter().enumerate() {
+            let v = p.v[i];
+            let t = p.temperature[i];
+            self.kernel.for_each(p.x[i], |c, w| {
+                let wb = w * b / vc;
+                out.beta[c] += wb;
+                out.alpha[0][c] += wb * v[0];
+                out.alpha[1][c] += wb * v[1];
+                out.alpha[2][c] += wb * v[2];
+                let wh = w * h / vc;
+                out.heat_coeff[c] += wh;
+                out.heat_source[c] += wh * t;
+            });
+        }
+        self.heat_rate = bh.iter().map(|r| r.1).collect();
+        self.heat_rate_valid = true;
+        out
+    }
+
+    /// Advance by a communication step `h` (a whole number of DEM steps). With gas: particle
+    /// temperatures take the exponential-exact step with the heat rates of the last
+    /// [`DemSolver::coupling_fields`] (computed now if there were none) and the gas temperature
+    /// interpolated with the same weights; then the mechanical sub-steps with drag and pressure.
+    pub fn advance(&mut self, h: f64, gas: Option<&GasFields>) -> Result<(), DemError> {
+        let nsub = self.substeps(h)?;
+        let t0 = self.time;
+        match gas {
+            Some(gas) => {
+                if !self.heat_rate_valid {
+                    let _ = self.coupling_fields(gas, h);
+                }
+                let t_f = self.interpolate_gas(gas);
+                let cp = self.params.cp;
+                let p = &mut self.particles;
+                let rate = &self.heat_rate;
+                let mass = &p.mass;
+                p.temperature
+                    .par_iter_mut()
+                    .enumerate()
+                    .with_min_len(BLOCK)
+                    .for_each(|(i, t)| *t += rate[i] * h / (mass[i] * cp) * (t_f[i] - *t));
+            }
+            None => self.gas = GasAtParticles::default(),
+        }
+        self.heat_rate_valid = false;
+        for _ in 0..nsub {
+            self.step()?;
+        }
+        self.time = t0 + h;
+        Ok(())
+    }
+
+    /// Force exerted by the particles on each wall \[N\] (x_min, x_max, y_min, y_max, z_min, z_max).
+    pub fn wall_forces(&self) -> [V3; 6] {
+        let mut out = [[0.0; 3]; 6];
+        for e in &self.list.entries {
+            if e.j >= WALL_KEY0 {
+                let w = (e.j - WALL_KEY0) as usize;
+                out[w] = sub(out[w], e.f);
+            }
+        }
+        out
+    }
+
+    /// Total kinetic energy (translation + rotation) \[J\].
+    pub fn kinetic_energy(&self) -> f64 {
+        self.particles.kinetic_energy()
+    }
+
+    /// Particle enthalpy sum m Cp_p T \[J\].
+    pub fn enthalpy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .map(|i| p.mass[i] * self.params.cp * p.temperature[i])
+            .sum()
+    }
+
+    /// Mean particle temperature \[K\].
+    pub fn mean_temperature(&self) -> f64 {
+        let p = &self.particles;
+        p.temperature.iter().sum::<f64>() / p.len().max(1) as f64
+    }
+
+    /// Particle indices in id order (index of particle with id k is `order[k]`).
+    pub fn index_of_id(&self) -> Vec<usize> {
+        let mut out = vec![0; self.len()];
+        for (i, &id) in self.particles.id.iter().enumerate() {
+            out[id as usize] = i;
+        }
+        out
+    }
+}

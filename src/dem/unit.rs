@@ -1,0 +1,472 @@
+//! `DemUnit`: the DEM as an FMI 2.0 co-simulation unit (`hotbed_dem`).
+//!
+//! * instantiate: reads `<resources>/scene.toml`; the bed is `<resources>/bed.dat`
+//!   ([`super::BED_RESOURCE`]) when present, else it is built from the scene (a `Fill` bed is
+//!   settled then, which may take long: the exporter ships a settled bed).
+//! * Inputs (blocks, one value per cell, grid order): `u_gas_x/y/z` \[m/s\], `p_gas` \[Pa\],
+//!   `T_gas` \[K\], `rho_gas` \[kg/m3\]; start values from the scene.
+//! * Outputs: the coupling blocks `porosity`, `beta`, `alpha_x/y/z`, `heat_source`, `heat_coeff`
+//!   (see [`super::coupling`]) and the scalars `n_particles`, `kinetic_energy` \[J\],
+//!   `mean_particle_temperature` \[K\], `particle_enthalpy` \[J\], `max_overlap_ratio` \[-\].
+//!   They are computed from the initial bed at exit_initialization and after every step, for the
+//!   scene's macro step (the heat rates are exponential-exact for that step size).
+//! * Fixed parameters: gas `gas_viscosity`, `gas_conductivity`, `gas_cp`; contact `k_n`, `k_t`,
+//!   `e_n`, `beta_0`, `friction`; `particle_cp`; `output_dir` (String; empty = no snapshots) and
+//!   `vtk_interval` \[s\] (0 = none): legacy VTK particle snapshots `dem_NNNNN.vtk`.
+//! * A bad input (NaN; a density or temperature <= 0), a step that is not a whole number of DEM
+//!   steps, an overlap beyond 5 % of d or a particle leaving the box refuse the step with an error
+//!   naming the field and cell or the particle and time; the state is restored from a copy.
+
+use super::bed::{build_bed, load_bed, BED_RESOURCE};
+use super::contact::ContactModel;
+use super::coupling::{CouplingFields, GasFields};
+use super::linear_spring::LinearSpringDashpot;
+use super::solver::DemSolver;
+use super::vtk::write_vtk;
+use crate::scene::{FluidModel, Scene};
+use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, VarType, Variability};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Universal gas constant \[J/(mol K)\].
+const R_GAS: f64 = 8.314_462_618;
+
+// Variable indices in the table (declaration order).
+const U_X: usize = 0;
+const P_GAS: usize = 3;
+const T_GAS: usize = 4;
+const RHO_GAS: usize = 5;
+const POROSITY: usize = 6;
+const BETA: usize = 7;
+const ALPHA_X: usize = 8;
+const HEAT_SOURCE: usize = 11;
+const HEAT_COEFF: usize = 12;
+const N_PARTICLES: usize = 13;
+const KINETIC: usize = 14;
+const MEAN_T: usize = 15;
+const ENTHALPY: usize = 16;
+const MAX_OVERLAP: usize = 17;
+const PARAM0: usize = 18;
+const PARAM_NAMES: [(&str, &str, &str); 9] = [
+    ("gas_viscosity", "Gas viscosity mu", "Pa.s"),
+    ("gas_conductivity", "Gas thermal conductivity k_f", "W/(m.K)"),
+    ("gas_cp", "Gas heat capacity Cp", "J/(kg.K)"),
+    ("k_n", "Normal spring stiffness", "N/m"),
+    ("k_t", "Tangential spring stiffness", "N/m"),
+    ("e_n", "Normal restitution coefficient", ""),
+    ("beta_0", "Tangential restitution coefficient", ""),
+    ("friction", "Coulomb friction coefficient", ""),
+    ("particle_cp", "Particle heat capacity Cp_p", "J/(kg.K)"),
+];
+const OUTPUT_DIR: usize = PARAM0 + 9;
+const VTK_INTERVAL: usize = PARAM0 + 10;
+
+/// Everything that changes while the unit runs: the FMU state.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct DemCore {
+    pub solver: DemSolver,
+    pub inputs: GasFields,
+    pub outputs: CouplingFields,
+    /// Parameter values in `PARAM_NAMES` order.
+    pub params: [f64; 9],
+    pub output_dir: String,
+    pub vtk_interval: f64,
+    pub time: f64,
+    pub initialized: bool,
+    pub next_vtk: f64,
+    pub vtk_count: u32,
+}
+
+pub struct DemUnit {
+    table: VarTable,
+    scene: Scene,
+    scene_text: String,
+    core: DemCore,
+    initial: DemCore,
+}
+
+fn table(cells: usize, scene: &Scene, start: &GasFields, params: &[f64; 9]) -> VarTable {
+    use Causality::*;
+    use Variability::*;
+    let mut v = Vec::new();
+    let inputs = [
+        ("u_gas_x", "Interstitial gas velocity x at cell centres", "m/s", start.u[0][0]),
+        ("u_gas_y", "Interstitial gas velocity y at cell centres", "m/s", start.u[1][0]),
+        ("u_gas_z", "Interstitial gas velocity z at cell centres", "m/s", start.u[2][0]),
+        ("p_gas", "Gas pressure at cell centres", "Pa", start.p[0]),
+        ("T_gas", "Gas temperature at cell centres", "K", start.t[0]),
+        ("rho_gas", "Gas density at cell centres", "kg/m3", start.rho[0]),
+    ];
+    for (n, d, u, s) in inputs {
+        v.push(VarSpec::real(n, d, Input, Continuous, Some(s), u, cells));
+    }
+    let outputs = [
+        ("porosity", "Gas volume fraction eps", ""),
+        ("beta", "sum beta_a V_a/(1-eps_a) delta", "kg/(m3.s)"),
+        ("alpha_x", "sum beta_a V_a/(1-eps_a) v_a,x delta", "N/m3"),
+        ("alpha_y", "sum beta_a V_a/(1-eps_a) v_a,y delta", "N/m3"),
+        ("alpha_z", "sum beta_a V_a/(1-eps_a) v_a,z delta", "N/m3"),
+        ("heat_source", "sum h_a A_a T_a delta", "W/m3"),
+        ("heat_coeff", "sum h_a A_a delta", "W/(m3.K)"),
+    ];
+    for (n, d, u) in outputs {
+        v.push(VarSpec::real(n, d, Output, Continuous, None, u, cells));
+    }
+    v.push(VarSpec {
+        name: "n_particles".into(),
+        description: "Number of particles".into(),
+        causality: Output,
+        variability: Discrete,
+        ty: VarType::Integer { start: None },
+        len: 1,
+    });
+    for (n, d, u) in [
+        ("kinetic_energy", "Particle kinetic energy", "J"),
+        ("mean_particle_temperature", "Mean particle temperature", "K"),
+        ("particle_enthalpy", "sum m_a Cp_p T_a", "J"),
+        ("max_overlap_ratio", "Largest overlap / d", ""),
+    ] {
+        v.push(VarSpec::real(n, d, Output, Continuous, None, u, 1));
+    }
+    for (k, (n, d, u)) in PARAM_NAMES.iter().enumerate() {
+        v.push(VarSpec::real(n, d, Parameter, Fixed, Some(params[k]), u, 1));
+    }
+    v.push(VarSpec::string_parameter(
+        "output_dir",
+        "Folder for particle VTK snapshots (empty = none)",
+        "",
+    ));
+    v.push(VarSpec::real(
+        "vtk_interval",
+        "Interval of particle snapshots (0 = none)",
+        Parameter,
+        Fixed,
+        Some(scene.output.vtk_interval),
+        "s",
+        1,
+    ));
+    VarTable { vars: v }
+}
+
+/// Start gas fields from the scene.
+fn start_inputs(scene: &Scene) -> GasFields {
+    let g = &scene.gas;
+    let rho = match g.model {
+        FluidModel::ConstantDensity => g.density.unwrap_or(1.0),
+        FluidModel::IdealGas => g.pressure * g.molar_mass / (R_GAS * g.temperature),
+    };
+    GasFields::uniform(
+        scene.domain.grid().cells(),
+        g.initial_velocity,
+        g.pressure,
+        g.temperature,
+        rho,
+        g.viscosity,
+        g.conductivity,
+        g.cp,
+    )
+}
+
+impl DemUnit {
+    /// Build a unit from a scene and (optionally) a bed file; `resources` resolves `Bed::File`.
+    pub fn from_scene(
+        scene: Scene,
+        scene_text: String,
+        resources: Option<&Path>,
+        log: &Log,
+    ) -> UnitResult<DemUnit> {
+        let bed_file = resources.map(|r| r.join(BED_RESOURCE));
+        let particles = match &bed_file {
+            Some(f) if f.exists() => {
+                log.event(&format!("loading the bed {}", f.display()));
+                load_bed(f).map_err(|e| e.to_string())?
+            }
+            _ => build_bed(&scene, resources).map_err(|e| e.to_string())?,
+        };
+        let solver = DemSolver::new(&scene, particles).map_err(|e| e.to_string())?;
+        for w in &solver.warnings {
+            log.warning(w);
+        }
+        let inputs = start_inputs(&scene);
+        let sp = &scene.particles;
+        let params = [
+            scene.gas.viscosity,
+            scene.gas.conductivity,
+            scene.gas.cp,
+            sp.k_n,
+            sp.k_t(),
+            sp.e_n,
+            sp.beta_0,
+            sp.friction,
+            sp.cp,
+        ];
+        let cells = scene.domain.grid().cells();
+        let table = table(cells, &scene, &inputs, &params);
+        let mut core = DemCore {
+            solver,
+            inputs,
+            outputs: CouplingFields::zeros(cells),
+            params,
+            output_dir: String::new(),
+            vtk_interval: scene.output.vtk_interval,
+            time: 0.0,
+            initialized: false,
+            next_vtk: 0.0,
+            vtk_count: 0,
+        };
+        core.outputs = core
+            .solver
+            .coupling_fields(&core.inputs, scene.macro_step());
+        Ok(DemUnit {
+            table,
+            scene,
+            scene_text,
+            initial: core.clone(),
+            core,
+        })
+    }
+
+    /// The solver (particles, lists) for inspection.
+    pub fn solver(&self) -> &DemSolver {
+        &self.core.solver
+    }
+
+    fn input_mut(&mut self, var: usize) -> Option<&mut Vec<f64>> {
+        let g = &mut self.core.inputs;
+        match var {
+            0..=2 => Some(&mut g.u[var - U_X]),
+            P_GAS => Some(&mut g.p),
+            T_GAS => Some(&mut g.t),
+            RHO_GAS => Some(&mut g.rho),
+            _ => None,
+        }
+    }
+
+    fn block(&self, var: usize) -> Option<&[f64]> {
+        let g = &self.core.inputs;
+        let o = &self.core.outputs;
+        Some(match var {
+            0..=2 => &g.u[var - U_X],
+            P_GAS => &g.p,
+            T_GAS => &g.t,
+            RHO_GAS => &g.rho,
+            POROSITY => &o.porosity,
+            BETA => &o.beta,
+            8..=10 => &o.alpha[var - ALPHA_X],
+            HEAT_SOURCE => &o.heat_source,
+            HEAT_COEFF => &o.heat_coeff,
+            _ => return None,
+        })
+    }
+
+    fn write_snapshots(&mut self) -> UnitResult {
+        let c = &mut self.core;
+        if c.output_dir.is_empty() || c.vtk_interval.is_nan() || c.vtk_interval <= 0.0 {
+            return Ok(());
+        }
+        let dir = PathBuf::from(&c.output_dir);
+        if c.time + 1e-12 >= c.next_vtk {
+            std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            let f = dir.join(format!("dem_{:05}.vtk", c.vtk_count));
+            write_vtk(&f, &c.solver.particles, c.time)?;
+            c.vtk_count += 1;
+            while c.next_vtk <= c.time + 1e-12 {
+                c.next_vtk += c.vtk_interval;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Unit for DemUnit {
+    const MODEL_IDENTIFIER: &'static str = "hotbed_dem";
+    type State = DemCore;
+
+    fn instantiate(resources: Option<&Path>, log: &Log) -> UnitResult<Self> {
+        let res = resources.ok_or("the DEM unit needs its resources folder (scene.toml)")?;
+        let path = res.join("scene.toml");
+        let text =
+            std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let scene = Scene::load(&path).map_err(|e| e.to_string())?;
+        DemUnit::from_scene(scene, text, Some(res), log)
+    }
+
+    fn variables(&self) -> &VarTable {
+        &self.table
+    }
+
+    fn guid(&self) -> String {
+        self.table.guid(&self.scene_text)
+    }
+
+    fn exit_initialization(&mut self, log: &Log) -> UnitResult {
+        let c = &mut self.core;
+        let [mu, k_f, cp, k_n, k_t, e_n, beta_0, friction, cp_p] = c.params;
+        for (k, v) in c.params.iter().enumerate() {
+            let ok = v.is_finite() && *v > 0.0 && (!(k == 5 || k == 6) || *v <= 1.0);
+            if !(ok || (k == 7 && *v == 0.0)) {
+                return Err(format!("parameter {} = {v} is out of range", PARAM_NAMES[k].0));
+            }
+        }
+        c.inputs.mu = mu;
+        c.inputs.k_f = k_f;
+        c.inputs.cp = cp;
+        let mut params = c.solver.params.clone();
+        params.contact = ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
+            k_n, k_t, e_n, beta_0, friction,
+        ));
+        params.cp = cp_p;
+        let kernel = c.solver.kernel.clone();
+        let particles = c.solver.particles.clone();
+        let solver = DemSolver::with_params(params, particles, kernel).map_err(|e| e.to_string())?;
+        for w in &solver.warnings {
+            log.warning(w);
+        }
+        c.solver = solver;
+        c.inputs.validate(&self.scene.domain.grid())?;
+        c.outputs = c.solver.coupling_fields(&c.inputs, self.scene.macro_step());
+        c.initialized = true;
+        c.next_vtk = c.time;
+        self.write_snapshots()
+    }
+
+    fn get_real(&self, var: usize, start: usize, out: &mut [f64]) -> UnitResult {
+        let c = &self.core;
+        let scalar = match var {
+            KINETIC => Some(c.solver.kinetic_energy()),
+            MEAN_T => Some(c.solver.mean_temperature()),
+            ENTHALPY => Some(c.solver.enthalpy()),
+            MAX_OVERLAP => Some(c.solver.max_overlap_ratio),
+            VTK_INTERVAL => Some(c.vtk_interval),
+            v if (PARAM0..PARAM0 + 9).contains(&v) => Some(c.params[v - PARAM0]),
+            _ => None,
+        };
+        if let Some(s) = scalar {
+            if start != 0 || out.len() != 1 {
+                return Err(format!("{} is a scalar", self.table.vars[var].name));
+            }
+            out[0] = s;
+            return Ok(());
+        }
+        let b = self
+            .block(var)
+            .ok_or_else(|| format!("variable {var} is not a Real variable of this unit"))?;
+        let src = b.get(start..start + out.len()).ok_or_else(|| {
+            format!(
+                "{}: elements {start}..{} outside 0..{}",
+                self.table.vars[var].name,
+                start + out.len(),
+                b.len()
+            )
+        })?;
+        out.copy_from_slice(src);
+        Ok(())
+    }
+
+    fn set_real(&mut self, var: usize, start: usize, values: &[f64]) -> UnitResult {
+        let initialized = self.core.initialized;
+        let name = self
+            .table
+            .vars
+            .get(var)
+            .map(|v| v.name.clone())
+            .unwrap_or_default();
+        if (PARAM0..PARAM0 + 9).contains(&var) || var == VTK_INTERVAL {
+            if initialized {
+                return Err(format!("{name} is a fixed parameter: set it before initialization"));
+            }
+            if start != 0 || values.len() != 1 {
+                return Err(format!("{name} is a scalar"));
+            }
+            if var == VTK_INTERVAL {
+                self.core.vtk_interval = values[0];
+            } else {
+                self.core.params[var - PARAM0] = values[0];
+            }
+            return Ok(());
+        }
+        let b = self
+            .input_mut(var)
+            .ok_or_else(|| format!("{name} is not an input of this unit"))?;
+        let n = b.len();
+        let dst = b.get_mut(start..start + values.len()).ok_or_else(|| {
+            format!(
+                "{name}: elements {start}..{} outside 0..{n}",
+                start + values.len()
+            )
+        })?;
+        dst.copy_from_slice(values);
+        Ok(())
+    }
+
+    fn get_integer(&self, var: usize, start: usize, out: &mut [i32]) -> UnitResult {
+        if var != N_PARTICLES || start != 0 || out.len() != 1 {
+            return Err(format!("variable {var} is not an Integer scalar of this unit"));
+        }
+        out[0] = self.core.solver.len() as i32;
+        Ok(())
+    }
+
+    fn get_string(&self, var: usize) -> UnitResult<String> {
+        if var != OUTPUT_DIR {
+            return Err(format!("variable {var} is not a String variable of this unit"));
+        }
+        Ok(self.core.output_dir.clone())
+    }
+
+    fn set_string(&mut self, var: usize, value: &str) -> UnitResult {
+        if var != OUTPUT_DIR {
+            return Err(format!("variable {var} is not a String variable of this unit"));
+        }
+        if self.core.initialized {
+            return Err("output_dir is a fixed parameter: set it before initialization".into());
+        }
+        self.core.output_dir = value.to_string();
+        Ok(())
+    }
+
+    fn time(&self) -> f64 {
+        self.core.time
+    }
+
+    fn do_step(&mut self, t: f64, h: f64, _log: &Log) -> UnitResult {
+        if !self.core.initialized {
+            return Err("do_step before exit_initialization".into());
+        }
+        let grid = self.scene.domain.grid();
+        self.core.inputs.validate(&grid)?;
+        let backup = self.core.clone();
+        let macro_step = self.scene.macro_step();
+        let c = &mut self.core;
+        let mut r = c
+            .solver
+            .advance(h, Some(&c.inputs))
+            .map_err(|e| e.to_string());
+        if r.is_ok() {
+            c.outputs = c.solver.coupling_fields(&c.inputs, macro_step);
+            c.time = t + h;
+            r = self.write_snapshots();
+        }
+        if r.is_err() {
+            self.core = backup;
+        }
+        r
+    }
+
+    fn reset(&mut self, _log: &Log) -> UnitResult {
+        self.core = self.initial.clone();
+        Ok(())
+    }
+
+    fn save_state(&self) -> DemCore {
+        self.core.clone()
+    }
+
+    fn restore_state(&mut self, state: &DemCore) -> UnitResult {
+        if state.solver.len() != self.core.solver.len() {
+            return Err("the saved state holds another number of particles".into());
+        }
+        self.core = state.clone();
+        Ok(())
+    }
+}
