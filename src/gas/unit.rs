@@ -1,0 +1,494 @@
+//! The gas solver as an FMI 2.0 co-simulation unit (`hotbed_gas`).
+//!
+//! Inputs (blocks of one value per interior cell, grid order): porosity, beta, alpha_x/y/z,
+//! heat_source, heat_coeff. Outputs: u_gas_x/y/z (cell-centred interstitial velocity, the mean of
+//! the cell's two faces), p_gas, T_gas, rho_gas, and scalars. The scene comes from
+//! `<resources>/scene.toml`. A communication step must be a whole multiple of `dt_fluid`; inputs
+//! are validated before stepping and a failed step leaves the state as it was.
+
+use super::solver::{steps_in, Coupling, GasSolver, GasState, StepStats};
+use super::vtk;
+use crate::scene::{Boundary, Scene};
+use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, Variability};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+const N_INPUTS: usize = 7;
+const OUT_FIELDS: [&str; 6] = ["u_gas_x", "u_gas_y", "u_gas_z", "p_gas", "T_gas", "rho_gas"];
+const OUT_SCALARS: [(&str, &str, &str); 7] = [
+    ("gas_mass", "total gas mass in the box", "kg"),
+    ("gas_enthalpy", "total gas enthalpy sum cp eps rho T V", "J"),
+    (
+        "pressure_drop",
+        "mean pressure of the bottom cell layer minus the top layer",
+        "Pa",
+    ),
+    (
+        "energy_iterations",
+        "ICCG iterations of the last energy solve",
+        "",
+    ),
+    (
+        "momentum_iterations",
+        "ICCG iterations of the last u*, v*, w* solves (sum)",
+        "",
+    ),
+    (
+        "pressure_iterations",
+        "ICCG iterations of the last velocity-pressure loop (sum)",
+        "",
+    ),
+    (
+        "pressure_loops",
+        "velocity-pressure iterations of the last fluid step",
+        "",
+    ),
+];
+const PARAMS: [(&str, &str, &str); 7] = [
+    ("viscosity", "gas dynamic viscosity", "Pa.s"),
+    ("conductivity", "gas thermal conductivity", "W/(m.K)"),
+    ("cp", "gas heat capacity", "J/(kg.K)"),
+    ("dt_fluid", "fluid time step", "s"),
+    ("outlet_pressure", "reference and outlet pressure", "Pa"),
+    ("initial_temperature", "initial gas temperature", "K"),
+    (
+        "vtk_interval",
+        "interval of VTK snapshots into output_dir (0 = none)",
+        "s",
+    ),
+];
+const V_OUT: usize = N_INPUTS;
+const V_SCALAR: usize = V_OUT + OUT_FIELDS.len();
+const V_PARAM: usize = V_SCALAR + OUT_SCALARS.len();
+const V_DIR: usize = V_PARAM + PARAMS.len();
+
+/// The saved state of the unit: the solver state, the inputs and the output bookkeeping.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GasUnitState {
+    pub gas: GasState,
+    pub input: Coupling,
+    pub last: StepStats,
+    pub next_vtk: f64,
+    pub vtk_index: usize,
+}
+
+pub struct GasUnit {
+    scene: Scene,
+    vars: VarTable,
+    gas: GasSolver,
+    input: Coupling,
+    last: StepStats,
+    vtk_interval: f64,
+    output_dir: String,
+    next_vtk: f64,
+    vtk_index: usize,
+    backup: Option<GasState>,
+}
+
+fn table(cells: usize, scene: &Scene) -> VarTable {
+    let mut vars = Vec::new();
+    let inputs: [(&str, &str, f64, &str); N_INPUTS] = [
+        ("porosity", "gas volume fraction eps", 1.0, ""),
+        (
+            "beta",
+            "drag coefficient sum beta V/(1-eps) delta",
+            0.0,
+            "kg/(m3.s)",
+        ),
+        (
+            "alpha_x",
+            "drag source sum beta V/(1-eps) v_x delta",
+            0.0,
+            "N/m3",
+        ),
+        (
+            "alpha_y",
+            "drag source sum beta V/(1-eps) v_y delta",
+            0.0,
+            "N/m3",
+        ),
+        (
+            "alpha_z",
+            "drag source sum beta V/(1-eps) v_z delta",
+            0.0,
+            "N/m3",
+        ),
+        (
+            "heat_source",
+            "interphase heat source sum h A T_a delta",
+            0.0,
+            "W/m3",
+        ),
+        (
+            "heat_coeff",
+            "interphase heat coefficient sum h A delta",
+            0.0,
+            "W/(m3.K)",
+        ),
+    ];
+    for (n, d, s, u) in inputs {
+        vars.push(VarSpec::real(
+            n,
+            d,
+            Causality::Input,
+            Variability::Continuous,
+            Some(s),
+            u,
+            cells,
+        ));
+    }
+    let units = ["m/s", "m/s", "m/s", "Pa", "K", "kg/m3"];
+    for (n, u) in OUT_FIELDS.iter().zip(units) {
+        vars.push(VarSpec::real(
+            n,
+            "gas field at cell centres",
+            Causality::Output,
+            Variability::Continuous,
+            None,
+            u,
+            cells,
+        ));
+    }
+    for (n, d, u) in OUT_SCALARS {
+        vars.push(VarSpec::real(
+            n,
+            d,
+            Causality::Output,
+            Variability::Continuous,
+            None,
+            u,
+            1,
+        ));
+    }
+    let g = &scene.gas;
+    let starts = [
+        g.viscosity,
+        g.conductivity,
+        g.cp,
+        scene.time.dt_fluid,
+        g.pressure,
+        g.temperature,
+        scene.output.vtk_interval,
+    ];
+    for ((n, d, u), s) in PARAMS.iter().zip(starts) {
+        vars.push(VarSpec::real(
+            n,
+            d,
+            Causality::Parameter,
+            Variability::Fixed,
+            Some(s),
+            u,
+            1,
+        ));
+    }
+    vars.push(VarSpec {
+        name: "output_dir".into(),
+        description: "folder of the VTK snapshots (empty = none)".into(),
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        ty: fmi2_shell::VarType::String {
+            start: Some(String::new()),
+        },
+        len: 1,
+    });
+    VarTable { vars }
+}
+
+impl GasUnit {
+    /// Build from a scene (the in-process path; `instantiate` reads it from the resources).
+    pub fn from_scene(scene: Scene) -> UnitResult<GasUnit> {
+        let gas = GasSolver::new(&scene).map_err(|e| e.to_string())?;
+        let cells = gas.grid().cells();
+        Ok(GasUnit {
+            vars: table(cells, &scene),
+            input: Coupling::empty(cells),
+            vtk_interval: scene.output.vtk_interval,
+            scene,
+            gas,
+            last: StepStats::default(),
+            output_dir: String::new(),
+            next_vtk: 0.0,
+            vtk_index: 0,
+            backup: None,
+        })
+    }
+    /// The solver (read-only).
+    pub fn solver(&self) -> &GasSolver {
+        &self.gas
+    }
+
+    fn input_mut(&mut self, var: usize) -> &mut Vec<f64> {
+        let c = &mut self.input;
+        match var {
+            0 => &mut c.porosity,
+            1 => &mut c.beta,
+            2 => &mut c.alpha[0],
+            3 => &mut c.alpha[1],
+            4 => &mut c.alpha[2],
+            5 => &mut c.heat_source,
+            _ => &mut c.heat_coeff,
+        }
+    }
+
+    fn set_parameter(&mut self, p: usize, v: f64) -> UnitResult {
+        if self.gas.state().steps > 0 {
+            return Err(format!(
+                "parameter `{}` is fixed after the first step",
+                PARAMS[p].0
+            ));
+        }
+        if !(v.is_finite() && (v > 0.0 || (p == 6 && v >= 0.0))) {
+            return Err(format!(
+                "parameter `{}` = {v}: must be a positive number",
+                PARAMS[p].0
+            ));
+        }
+        let mut s = self.scene.clone();
+        match p {
+            0 => s.gas.viscosity = v,
+            1 => s.gas.conductivity = v,
+            2 => s.gas.cp = v,
+            3 => s.time.dt_fluid = v,
+            4 => {
+                s.gas.pressure = v;
+                let b = &mut s.gas.boundaries;
+                for f in [
+                    &mut b.x_min,
+                    &mut b.x_max,
+                    &mut b.y_min,
+                    &mut b.y_max,
+                    &mut b.z_min,
+                    &mut b.z_max,
+                ] {
+                    if let Boundary::PressureOutlet { pressure } = f {
+                        *pressure = v;
+                    }
+                }
+            }
+            5 => s.gas.temperature = v,
+            _ => {
+                self.vtk_interval = v;
+                self.next_vtk = 0.0;
+                return Ok(());
+            }
+        }
+        self.gas = GasSolver::new(&s).map_err(|e| e.to_string())?;
+        self.scene = s;
+        Ok(())
+    }
+
+    fn scalar(&self, k: usize) -> f64 {
+        let st = &self.last;
+        match k {
+            0 => self.gas.total_mass(),
+            1 => self.gas.total_enthalpy(),
+            2 => {
+                let g = self.gas.grid();
+                let p = self.gas.pressure();
+                let layer = g.n[0] * g.n[1];
+                let top = p[p.len() - layer..].iter().sum::<f64>();
+                (p[..layer].iter().sum::<f64>() - top) / layer as f64
+            }
+            3 => st.energy.map_or(0, |e| e.iterations) as f64,
+            4 => st
+                .momentum
+                .iter()
+                .flatten()
+                .map(|m| m.iterations)
+                .sum::<usize>() as f64,
+            5 => st.pressure.iterations as f64,
+            _ => st.pressure_loops as f64,
+        }
+    }
+
+    fn write_vtk(&mut self, log: &Log) -> UnitResult {
+        if self.vtk_interval <= 0.0 || self.output_dir.is_empty() {
+            return Ok(());
+        }
+        let t = self.gas.time();
+        let slack = 1e-9 * self.vtk_interval;
+        if t + slack >= self.next_vtk {
+            let dir = PathBuf::from(&self.output_dir);
+            let path = vtk::write_snapshot(&self.gas, &dir, "gas", self.vtk_index)
+                .map_err(|e| format!("writing a VTK snapshot into `{}`: {e}", dir.display()))?;
+            log.event(&format!("wrote {}", path.display()));
+            self.vtk_index += 1;
+            while self.next_vtk <= t + slack {
+                self.next_vtk += self.vtk_interval;
+            }
+        }
+        Ok(())
+    }
+}
+
+impl Unit for GasUnit {
+    const MODEL_IDENTIFIER: &'static str = "hotbed_gas";
+    type State = GasUnitState;
+
+    fn instantiate(resources: Option<&Path>, _log: &Log) -> UnitResult<Self> {
+        let dir = resources.ok_or("the gas unit needs its resources folder with scene.toml")?;
+        let scene = Scene::load(&dir.join("scene.toml")).map_err(|e| e.to_string())?;
+        GasUnit::from_scene(scene)
+    }
+
+    fn variables(&self) -> &VarTable {
+        &self.vars
+    }
+
+    fn get_real(&self, var: usize, start: usize, out: &mut [f64]) -> UnitResult {
+        let cells = self.gas.grid().cells();
+        let len = self
+            .vars
+            .vars
+            .get(var)
+            .map(|v| v.len)
+            .ok_or(format!("no Real variable {var}"))?;
+        if start + out.len() > len {
+            return Err(format!(
+                "elements {start}..{} of `{}` (length {len})",
+                start + out.len(),
+                self.vars.vars[var].name
+            ));
+        }
+        if var < N_INPUTS {
+            let c = &self.input;
+            let v = [
+                &c.porosity,
+                &c.beta,
+                &c.alpha[0],
+                &c.alpha[1],
+                &c.alpha[2],
+                &c.heat_source,
+                &c.heat_coeff,
+            ][var];
+            out.copy_from_slice(&v[start..start + out.len()]);
+        } else if var < V_SCALAR {
+            let mut buf = vec![0.0; cells];
+            match var - V_OUT {
+                a @ 0..=2 => self.gas.velocity_into(a, &mut buf),
+                3 => self.gas.pressure_into(&mut buf),
+                4 => self.gas.temperature_into(&mut buf),
+                _ => self.gas.density_into(&mut buf),
+            }
+            out.copy_from_slice(&buf[start..start + out.len()]);
+        } else if var < V_PARAM {
+            out[0] = self.scalar(var - V_SCALAR);
+        } else if var < V_DIR {
+            let g = &self.scene.gas;
+            out[0] = match var - V_PARAM {
+                0 => g.viscosity,
+                1 => g.conductivity,
+                2 => g.cp,
+                3 => self.scene.time.dt_fluid,
+                4 => g.pressure,
+                5 => g.temperature,
+                _ => self.vtk_interval,
+            };
+        } else {
+            return Err(format!("variable {var} is not a Real"));
+        }
+        Ok(())
+    }
+
+    fn set_real(&mut self, var: usize, start: usize, values: &[f64]) -> UnitResult {
+        if var < N_INPUTS {
+            let v = self.input_mut(var);
+            if start + values.len() > v.len() {
+                return Err(format!(
+                    "input block {var}: elements {start}..{} of {}",
+                    start + values.len(),
+                    v.len()
+                ));
+            }
+            v[start..start + values.len()].copy_from_slice(values);
+            Ok(())
+        } else if (V_PARAM..V_DIR).contains(&var) {
+            self.set_parameter(var - V_PARAM, values[0])
+        } else {
+            Err(format!(
+                "`{}` cannot be set",
+                self.vars.vars.get(var).map_or("?", |v| v.name.as_str())
+            ))
+        }
+    }
+
+    fn get_string(&self, var: usize) -> UnitResult<String> {
+        if var == V_DIR {
+            Ok(self.output_dir.clone())
+        } else {
+            Err(format!("variable {var} is not a String"))
+        }
+    }
+
+    fn set_string(&mut self, var: usize, value: &str) -> UnitResult {
+        if var == V_DIR {
+            self.output_dir = value.to_string();
+            Ok(())
+        } else {
+            Err(format!("variable {var} is not a String"))
+        }
+    }
+
+    fn time(&self) -> f64 {
+        self.gas.time()
+    }
+
+    fn do_step(&mut self, _t: f64, h: f64, log: &Log) -> UnitResult {
+        let dt = self.gas.dt_fluid();
+        let n = steps_in(h, dt).map_err(|_| {
+            format!("communication step {h} s is not a whole multiple of dt_fluid = {dt} s")
+        })?;
+        // validate before touching the state
+        self.gas
+            .set_coupling(&self.input)
+            .map_err(|e| e.to_string())?;
+        let mut backup = self
+            .backup
+            .take()
+            .unwrap_or_else(|| self.gas.state().clone());
+        backup.clone_from(self.gas.state());
+        let last = self.last;
+        for _ in 0..n {
+            match self.gas.step(dt) {
+                Ok(st) => self.last = st,
+                Err(e) => {
+                    let _ = self.gas.set_state(&backup);
+                    self.last = last;
+                    self.backup = Some(backup);
+                    return Err(format!("gas step at t = {} s: {e}", self.gas.time()));
+                }
+            }
+        }
+        self.backup = Some(backup);
+        self.write_vtk(log)
+    }
+
+    fn reset(&mut self, _log: &Log) -> UnitResult {
+        self.gas = GasSolver::new(&self.scene).map_err(|e| e.to_string())?;
+        self.input = Coupling::empty(self.gas.grid().cells());
+        self.last = StepStats::default();
+        self.next_vtk = 0.0;
+        self.vtk_index = 0;
+        Ok(())
+    }
+
+    fn save_state(&self) -> GasUnitState {
+        GasUnitState {
+            gas: self.gas.state().clone(),
+            input: self.input.clone(),
+            last: self.last,
+            next_vtk: self.next_vtk,
+            vtk_index: self.vtk_index,
+        }
+    }
+
+    fn restore_state(&mut self, s: &GasUnitState) -> UnitResult {
+        self.gas.set_state(&s.gas).map_err(|e| e.to_string())?;
+        self.gas.set_coupling(&s.input).map_err(|e| e.to_string())?;
+        self.input.clone_from(&s.input);
+        self.last = s.last;
+        self.next_vtk = s.next_vtk;
+        self.vtk_index = s.vtk_index;
+        Ok(())
+    }
+}
