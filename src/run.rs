@@ -45,6 +45,8 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Skip plots and VTK (benchmarks).
     pub no_output: bool,
+    /// Resume from the states a stopped run left (`<out>/resume`).
+    pub resume: Option<PathBuf>,
 }
 
 /// One row of the time series.
@@ -134,6 +136,18 @@ fn block_vrs(u: &dyn CoSimUnit, name: &str) -> Option<Vec<u32>> {
 
 /// Run `scene`; returns what was recorded.
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
+    let scene = effective_scene(scene, opts)?;
+    let out = opts
+        .out_dir
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(&scene.output.dir));
+    std::fs::create_dir_all(&out).map_err(|e| RunError::Io(format!("{}: {e}", out.display())))?;
+    let units = make_units(&scene, &out, opts.in_process)?;
+    run_units(&scene, units, &out, opts)
+}
+
+/// The scene with the run options applied.
+pub fn effective_scene(scene: &Scene, opts: &RunOptions) -> Result<Scene, RunError> {
     let mut scene = scene.clone();
     if let Some(t) = opts.t_end {
         scene.time.t_end = t;
@@ -147,12 +161,20 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
     scene
         .validate("(run options)")
         .map_err(|e| RunError::Io(e.to_string()))?;
-    let out = opts
-        .out_dir
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(&scene.output.dir));
-    std::fs::create_dir_all(&out).map_err(|e| RunError::Io(format!("{}: {e}", out.display())))?;
-    let units = make_units(&scene, &out, opts.in_process)?;
+    Ok(scene)
+}
+
+/// Drive already instantiated units through `scene` (named `gas` and `dem` for the
+/// Gauss-Seidel orders), writing results into `out`. With `opts.resume`, each unit first
+/// loads `<resume>/<name>.state` and the run continues from the time in `<resume>/time.txt`.
+pub fn run_units(
+    scene: &Scene,
+    units: Vec<Box<dyn CoSimUnit>>,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<Record, RunError> {
+    let scene = effective_scene(scene, opts)?;
+    let out = out.to_path_buf();
     let grid = scene.domain.grid();
     let mut sys = System {
         links: Connections::by_name(&units)?,
@@ -179,6 +201,21 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
     let mut scheme = scheme_from_name(&scene.coupling.scheme, &sys.units, &scene.coupling)?;
     let h = scene.macro_step();
     let n_steps = (scene.time.t_end / h).round() as usize;
+    let mut n_first = 0;
+    if let Some(dir) = &opts.resume {
+        let io = |e: std::io::Error| RunError::Io(format!("{}: {e}", dir.display()));
+        let t0: f64 = std::fs::read_to_string(dir.join("time.txt"))
+            .map_err(io)?
+            .trim()
+            .parse()
+            .map_err(|_| RunError::Io(format!("{}: bad time", dir.join("time.txt").display())))?;
+        for u in sys.units.iter_mut() {
+            let f = dir.join(format!("{}.state", u.name()));
+            let bytes = std::fs::read(&f).map_err(io)?;
+            u.deserialize(&bytes).map_err(MasterError::from)?;
+        }
+        n_first = (t0 / h).round() as usize;
+    }
     let mut rec = Record::default();
     let mut probe = Probe::new(&sys, grid)?;
     rec.columns = probe.columns();
@@ -198,19 +235,21 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
     let mut snapshot_times: Vec<f64> = scene.output.snapshot_times.clone();
     snapshot_times.sort_by(f64::total_cmp);
     let start = std::time::Instant::now();
-    rec.rows.push(probe.row(&mut sys, 0.0)?);
-    let mut checkpoint: Option<Vec<Vec<u8>>> = None;
+    rec.rows.push(probe.row(&mut sys, n_first as f64 * h)?);
+    let mut checkpoint: Option<(usize, Vec<Vec<u8>>)> = None;
     let checkpoint_every = (n_steps / 20).max(1);
-    for n in 0..n_steps {
+    for n in n_first..n_steps {
         let t = n as f64 * h;
-        if n % checkpoint_every == 0 {
-            checkpoint = Some(
+        if n % checkpoint_every == 0 || n == n_first {
+            // The last good state of every unit, for a resume after a failure.
+            checkpoint = Some((
+                n,
                 sys.units
                     .iter_mut()
                     .map(|u| u.serialize())
                     .collect::<Result<_, _>>()
                     .map_err(MasterError::from)?,
-            );
+            ));
         }
         match scheme.advance(&mut sys, t, h) {
             Ok(r) => rec.coupling_iterations.push(r.iterations),
@@ -220,12 +259,12 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
                 let _ = write_outputs(&scene, &out, &rec, opts);
                 let resume = out.join("resume");
                 let _ = std::fs::create_dir_all(&resume);
-                if let Some(states) = &checkpoint {
+                if let Some((n0, states)) = &checkpoint {
                     for (u, s) in sys.units.iter().zip(states) {
                         let _ = std::fs::write(resume.join(format!("{}.state", u.name())), s);
                     }
-                    let t0 = (n - n % checkpoint_every) as f64 * h;
-                    let _ = std::fs::write(resume.join("time.txt"), format!("{t0}\n"));
+                    let t0 = *n0 as f64 * h;
+                    let _ = std::fs::write(resume.join("time.txt"), format!("{t0:e}\n"));
                 }
                 return Err(RunError::Stopped {
                     time: t,

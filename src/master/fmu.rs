@@ -306,6 +306,18 @@ extern "C" fn hotbed_master_log(
     });
 }
 
+/// The master's callbacks: the logger forwards to Rust logging and keeps messages in `book`
+/// (which must outlive every instance made with them).
+pub fn callbacks(book: &LogBook) -> fmi2CallbackFunctions {
+    fmi2CallbackFunctions {
+        logger: Some(hotbed_fmi2_logger),
+        allocateMemory: Some(calloc_cb),
+        freeMemory: Some(free_cb),
+        stepFinished: None,
+        componentEnvironment: book as *const LogBook as *mut std::ffi::c_void,
+    }
+}
+
 /// One instance of an FMU.
 pub struct FmuInstance {
     pub fmu: Arc<Fmu>,
@@ -328,13 +340,7 @@ impl FmuInstance {
             instance: name.to_string(),
             lines: Mutex::new(Vec::new()),
         });
-        let callbacks = Box::new(fmi2CallbackFunctions {
-            logger: Some(hotbed_fmi2_logger),
-            allocateMemory: Some(calloc_cb),
-            freeMemory: Some(free_cb),
-            stepFinished: None,
-            componentEnvironment: &*book as *const LogBook as *mut std::ffi::c_void,
-        });
+        let callbacks = Box::new(callbacks(&book));
         let cname = CString::new(name).unwrap_or_default();
         let guid = CString::new(fmu.description.guid.clone()).unwrap_or_default();
         let uri = CString::new(fmu.resource_uri()).unwrap_or_default();

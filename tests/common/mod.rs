@@ -1,0 +1,36 @@
+//! Shared by the FMU tests: the tiny scene, exported once per test binary.
+#![allow(dead_code)]
+
+use hotbed::scene::Scene;
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+pub fn tiny() -> Scene {
+    Scene::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"))
+        .expect("tests/fixtures/tiny.toml")
+}
+
+/// `[gas.fmu, dem.fmu]` of the tiny scene, exported once (the libraries must be built:
+/// `cargo build --release --workspace`).
+pub fn tiny_fmus() -> &'static [PathBuf; 2] {
+    static FMUS: OnceLock<[PathBuf; 2]> = OnceLock::new();
+    FMUS.get_or_init(|| {
+        let dir = std::env::temp_dir().join(format!("hotbed-test-fmus-{}", std::process::id()));
+        hotbed::export::export_scene(&tiny(), &dir).expect("export the tiny scene")
+    })
+}
+
+/// The Python with fmpy: $HOTBED_PYTHON. None (the test says it is skipped) outside CI;
+/// under CI (CI set) a missing fmpy is a failure.
+pub fn python() -> Option<String> {
+    match std::env::var("HOTBED_PYTHON") {
+        Ok(p) if !p.is_empty() => Some(p),
+        _ => {
+            if std::env::var("CI").is_ok() {
+                panic!("CI: HOTBED_PYTHON must point at a Python with fmpy (see .ci/run)");
+            }
+            eprintln!("skipped: set HOTBED_PYTHON to a Python with fmpy (bash .ci/run does)");
+            None
+        }
+    }
+}

@@ -1,0 +1,155 @@
+//! The master's coupling schemes on the tiny scene: every scheme runs, the FMU path equals the
+//! in-process path, the iterative scheme converges, and a failing unit stops the run cleanly
+//! with a resumable state.
+
+mod common;
+
+use hotbed::master::fmu::FmuError;
+use hotbed::master::unit::{CoSimUnit, SavedState};
+use hotbed::run::{make_units, run_scene, run_units, RunError, RunOptions};
+use modeldescription::ModelDescription;
+
+fn opts(scheme: &str, in_process: bool) -> RunOptions {
+    RunOptions {
+        scheme: Some(scheme.into()),
+        in_process,
+        quiet: true,
+        no_output: true,
+        t_end: Some(1e-3),
+        out_dir: Some(std::env::temp_dir().join(format!("hotbed-coupling-{}-{scheme}", std::process::id()))),
+        ..Default::default()
+    }
+}
+
+#[test]
+fn every_scheme_runs_and_stays_physical() {
+    let scene = common::tiny();
+    for scheme in ["jacobi", "gauss_seidel_dem_first", "gauss_seidel_gas_first", "iterative"] {
+        let rec = run_scene(&scene, &opts(scheme, true)).unwrap_or_else(|e| panic!("{scheme}: {e}"));
+        let last = rec.last.unwrap();
+        assert_eq!(rec.steps, 40, "{scheme}");
+        // The hot jet can only warm the gas, never above the jet or below the bed temperature.
+        for t in &last.t_gas {
+            assert!(*t >= 300.0 - 1e-6 && *t <= 700.0 + 1e-6, "{scheme}: T_gas = {t}");
+        }
+        for e in &last.porosity {
+            assert!(*e > 0.2 && *e <= 1.0, "{scheme}: porosity = {e}");
+        }
+        if scheme == "iterative" {
+            let mean = rec.coupling_iterations.iter().sum::<usize>() as f64 / rec.steps as f64;
+            assert!(mean >= 2.0, "the iterative scheme must iterate at least once more");
+        }
+    }
+}
+
+#[test]
+fn fmu_path_equals_in_process_path() {
+    let scene = common::tiny();
+    let a = run_scene(&scene, &opts("gauss_seidel_dem_first", false)).unwrap().last.unwrap();
+    let b = run_scene(&scene, &opts("gauss_seidel_dem_first", true)).unwrap().last.unwrap();
+    // The same Rust code on both sides of the C boundary: identical bits.
+    assert_eq!(a.t_gas, b.t_gas);
+    assert_eq!(a.porosity, b.porosity);
+}
+
+/// A unit that fails at its `fail_at`-th step, as a unit returning fmi2Error would.
+struct Failing {
+    inner: Box<dyn CoSimUnit>,
+    steps: usize,
+    fail_at: usize,
+}
+
+impl CoSimUnit for Failing {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn description(&self) -> &ModelDescription {
+        self.inner.description()
+    }
+    fn setup(&mut self, s: f64, e: Option<f64>) -> Result<(), FmuError> {
+        self.inner.setup(s, e)
+    }
+    fn enter_init(&mut self) -> Result<(), FmuError> {
+        self.inner.enter_init()
+    }
+    fn exit_init(&mut self) -> Result<(), FmuError> {
+        self.inner.exit_init()
+    }
+    fn get_real(&mut self, v: &[u32], o: &mut [f64]) -> Result<(), FmuError> {
+        self.inner.get_real(v, o)
+    }
+    fn set_real(&mut self, v: &[u32], x: &[f64]) -> Result<(), FmuError> {
+        self.inner.set_real(v, x)
+    }
+    fn set_string(&mut self, v: u32, x: &str) -> Result<(), FmuError> {
+        self.inner.set_string(v, x)
+    }
+    fn get_integer(&mut self, v: &[u32], o: &mut [i32]) -> Result<(), FmuError> {
+        self.inner.get_integer(v, o)
+    }
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmuError> {
+        self.steps += 1;
+        if self.steps == self.fail_at {
+            return Err(FmuError::Call {
+                unit: self.name().into(),
+                call: "fmi2DoStep".into(),
+                status: "fmi2Error".into(),
+                messages: "injected failure for the test".into(),
+            });
+        }
+        self.inner.do_step(t, h)
+    }
+    fn save(&mut self) -> Result<SavedState, FmuError> {
+        self.inner.save()
+    }
+    fn restore(&mut self, s: &SavedState) -> Result<(), FmuError> {
+        self.inner.restore(s)
+    }
+    fn free_state(&mut self, s: SavedState) {
+        self.inner.free_state(s)
+    }
+    fn serialize(&mut self) -> Result<Vec<u8>, FmuError> {
+        self.inner.serialize()
+    }
+    fn deserialize(&mut self, b: &[u8]) -> Result<(), FmuError> {
+        self.inner.deserialize(b)
+    }
+    fn terminate(&mut self) -> Result<(), FmuError> {
+        self.inner.terminate()
+    }
+}
+
+#[test]
+fn a_failing_unit_stops_the_run_cleanly_and_it_resumes() {
+    let scene = common::tiny();
+    let dir = tempfile::tempdir().unwrap();
+    let o = RunOptions {
+        scheme: Some("gauss_seidel_dem_first".into()),
+        quiet: true,
+        no_output: true,
+        t_end: Some(1e-3),
+        ..Default::default()
+    };
+    // The clean reference.
+    let clean_units = make_units(&scene, &dir.path().join("clean"), true).unwrap();
+    let clean = run_units(&scene, clean_units, &dir.path().join("clean"), &o).unwrap();
+    // The gas unit fails at its 30th step of 40.
+    let out = dir.path().join("failing");
+    let mut units = make_units(&scene, &out, true).unwrap();
+    let gas = units.remove(0);
+    units.insert(0, Box::new(Failing { inner: gas, steps: 0, fail_at: 30 }));
+    let err = run_units(&scene, units, &out, &o).unwrap_err();
+    let msg = err.to_string();
+    assert!(matches!(err, RunError::Stopped { .. }), "{msg}");
+    assert!(msg.contains("gas") && msg.contains("injected failure"), "{msg}");
+    assert!(out.join("series.csv").is_file() && out.join("summary.json").is_file());
+    for f in ["gas.state", "dem.state", "time.txt"] {
+        assert!(out.join("resume").join(f).is_file(), "resume/{f}");
+    }
+    // Resume from the last good states and finish: the same result as the clean run.
+    let resumed_units = make_units(&scene, &dir.path().join("resumed"), true).unwrap();
+    let mut r = o.clone();
+    r.resume = Some(out.join("resume"));
+    let resumed = run_units(&scene, resumed_units, &dir.path().join("resumed"), &r).unwrap();
+    assert_eq!(resumed.last.unwrap().t_gas, clean.last.unwrap().t_gas);
+}
