@@ -64,7 +64,9 @@ fn settled_bed_weight_porosity_and_file() {
     let mut s = DemSolver::new(&sc, p).unwrap();
     let weight: f64 = s.particles.mass.iter().sum::<f64>() * 9.81;
     let steps = 2000;
-    let p0: f64 = (0..n).map(|i| s.particles.mass[i] * s.particles.v[i][2]).sum();
+    let p0: f64 = (0..n)
+        .map(|i| s.particles.mass[i] * s.particles.v[i][2])
+        .sum();
     let mut wall_z = 0.0;
     let mut bottom = 0.0;
     for _ in 0..steps {
@@ -75,7 +77,9 @@ fn settled_bed_weight_porosity_and_file() {
     }
     let dt = s.params.dt;
     let t = steps as f64 * dt;
-    let p1: f64 = (0..n).map(|i| s.particles.mass[i] * s.particles.v[i][2]).sum();
+    let p1: f64 = (0..n)
+        .map(|i| s.particles.mass[i] * s.particles.v[i][2])
+        .sum();
     let walls = wall_z / steps as f64;
     let bottom = bottom / steps as f64;
     // Force on walls (downward = negative z) balances weight minus the bed's momentum change.
@@ -111,9 +115,11 @@ fn settled_bed_weight_porosity_and_file() {
                     lo[1] + (b as f64 + 0.5) / m as f64 * (hi[1] - lo[1]),
                     lo[2] + (c as f64 + 0.5) / m as f64 * (hi[2] - lo[2]),
                 ];
-                if s.particles.x.iter().any(|x| {
-                    (0..3).map(|k| (x[k] - q[k]).powi(2)).sum::<f64>() < 0.25 * d * d
-                }) {
+                if s.particles
+                    .x
+                    .iter()
+                    .any(|x| (0..3).map(|k| (x[k] - q[k]).powi(2)).sum::<f64>() < 0.25 * d * d)
+                {
                     inside += 1;
                 }
             }
@@ -134,9 +140,9 @@ fn settled_bed_weight_porosity_and_file() {
     save_bed(&f, &s.particles).unwrap();
     let q = load_bed(&f).unwrap();
     let idx = s.index_of_id();
-    for k in 0..n {
-        assert_eq!(q.x[k], s.particles.x[idx[k]]);
-        assert_eq!(q.v[k], s.particles.v[idx[k]]);
+    for (k, &i) in idx.iter().enumerate() {
+        assert_eq!(q.x[k], s.particles.x[i]);
+        assert_eq!(q.v[k], s.particles.v[i]);
     }
     std::fs::write(&f, "not a bed\n").unwrap();
     let e = load_bed(&f).unwrap_err().to_string();

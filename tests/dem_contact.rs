@@ -184,7 +184,10 @@ fn oblique_wall_impact() {
         let w = s.particles.w[0];
         let c0 = v_t;
         let c1 = v[0] - r * w[1];
-        println!("{integ:?} sticking: c'/c = {:.4} (beta_0 = {beta_0})", c1 / c0);
+        println!(
+            "{integ:?} sticking: c'/c = {:.4} (beta_0 = {beta_0})",
+            c1 / c0
+        );
         assert!(c1 / c0 < 0.0 && c1.abs() < c0.abs());
         assert!((c1 / c0 + beta_0).abs() < 0.03, "c'/c = {}", c1 / c0);
     }
@@ -220,7 +223,10 @@ fn energy_bounded_without_damping() {
         let mut pe = 0.0;
         for i in 0..p.len() {
             for j in i + 1..p.len() {
-                let d: f64 = (0..3).map(|a| (p.x[i][a] - p.x[j][a]).powi(2)).sum::<f64>().sqrt();
+                let d: f64 = (0..3)
+                    .map(|a| (p.x[i][a] - p.x[j][a]).powi(2))
+                    .sum::<f64>()
+                    .sqrt();
                 let ov = D - d;
                 if ov > 0.0 {
                     pe += 0.5 * K_N * ov * ov;
@@ -247,6 +253,9 @@ fn energy_bounded_without_damping() {
     }
     let collisions = s.list.builds;
     println!("energy drift {worst:.3e} over 1e5 steps ({collisions} list builds)");
-    assert!(collisions > 20, "too few rebuilds: the particles barely moved");
+    assert!(
+        collisions > 20,
+        "too few rebuilds: the particles barely moved"
+    );
     assert!(worst < 1e-3);
 }

@@ -115,9 +115,15 @@ fn lumped_heating() {
     let t = n as f64 * h_macro;
     let expect = (t_gas - 300.0) * (-t / tau).exp();
     let got = t_gas - s.particles.temperature[0];
-    println!("tau = {tau:.3} s (Nu = {nu:.3}, Re = {re:.1}): dT = {got:.9} K, expected {expect:.9} K");
+    println!(
+        "tau = {tau:.3} s (Nu = {nu:.3}, Re = {re:.1}): dT = {got:.9} K, expected {expect:.9} K"
+    );
     assert!((got - expect).abs() < 1e-9 * expect);
-    assert_eq!(s.particles.x[0], [0.007, 0.011, 0.009], "a fixed particle moved");
+    assert_eq!(
+        s.particles.x[0],
+        [0.007, 0.011, 0.009],
+        "a fixed particle moved"
+    );
 }
 
 /// Random particles on a 4 x 3 x 5 grid: the mapping conserves solid volume, drag momentum and
@@ -163,7 +169,10 @@ fn mapping_conserves_volume_momentum_heat() {
         let v_solid: f64 = (0..pp.len()).map(|i| pp.volume(i)).sum();
         let v_map: f64 = f.porosity.iter().map(|e| (1.0 - e) * vc).sum();
         let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
-        assert!(rel(v_map, v_solid) < 1e-12, "solid volume {v_map} vs {v_solid}");
+        assert!(
+            rel(v_map, v_solid) < 1e-12,
+            "solid volume {v_map} vs {v_solid}"
+        );
         // Drag momentum: gas gets sum_c V_c (alpha - beta u); the particles get sum_a B_a (u_a - v_a).
         let drag = ErgunWenYu;
         let mut f_particles = [0.0; 3];
@@ -175,21 +184,20 @@ fn mapping_conserves_volume_momentum_heat() {
             let sn = slip.iter().map(|x| x * x).sum::<f64>().sqrt();
             let b = pp.volume(i)
                 * drag.beta_per_solid(s.gas.eps[i], s.gas.rho[i], 1.8e-5, sn, pp.diameter[i]);
-            for a in 0..3 {
-                f_particles[a] += b * slip[a];
+            for (f, sl) in f_particles.iter_mut().zip(slip) {
+                *f += b * sl;
             }
             heat_a += s.heat_rate[i];
             heat_t += s.heat_rate[i] * pp.temperature[i];
         }
-        for a in 0..3 {
+        for (a, f_part) in f_particles.iter().enumerate() {
             let gas_side: f64 = (0..60)
                 .map(|c| vc * (f.alpha[a][c] - f.beta[c] * gas.u[a][c]))
                 .sum();
             let scale: f64 = (0..60).map(|c| vc * f.beta[c]).sum();
             assert!(
-                (gas_side + f_particles[a]).abs() < 1e-12 * scale,
-                "drag momentum axis {a}: gas {gas_side} particles {}",
-                f_particles[a]
+                (gas_side + f_part).abs() < 1e-12 * scale,
+                "drag momentum axis {a}: gas {gas_side} particles {f_part}"
             );
         }
         let hc: f64 = f.heat_coeff.iter().map(|x| x * vc).sum();
@@ -204,7 +212,9 @@ fn mapping_conserves_volume_momentum_heat() {
         let gas_gain: f64 = (0..60)
             .map(|c| vc * dtm * (f.heat_source[c] - f.heat_coeff[c] * gas1.t[c]))
             .sum();
-        let t0: Vec<(u32, f64)> = (0..pp.len()).map(|i| (pp.id[i], pp.temperature[i])).collect();
+        let t0: Vec<(u32, f64)> = (0..pp.len())
+            .map(|i| (pp.id[i], pp.temperature[i]))
+            .collect();
         s.advance(dtm, Some(&gas1)).unwrap();
         // Sum of m Cp (T^{n+1} - T^n) by id; the floor is the rounding of each stored T^{n+1}
         // (half an ulp of T: 1.2e-16 T), summed over the particles.
@@ -258,6 +268,9 @@ fn wall_mirror_unbiased_porosity() {
     let eps = s.porosity();
     let expect = 1.0 - 8.0 * PI / 6.0 * d.powi(3) / grid.cell_volume();
     for (c, e) in eps.iter().enumerate() {
-        assert!((e - expect).abs() < 1e-12, "cell {c}: porosity {e} vs {expect}");
+        assert!(
+            (e - expect).abs() < 1e-12,
+            "cell {c}: porosity {e} vs {expect}"
+        );
     }
 }

@@ -127,7 +127,11 @@ fn outputs_after_initialization_and_bad_inputs() {
     after.inputs = bincode::deserialize::<hotbed::dem::unit::DemCore>(&before)
         .unwrap()
         .inputs;
-    assert_eq!(bincode::serialize(&after).unwrap(), before, "a refused step changed the state");
+    assert_eq!(
+        bincode::serialize(&after).unwrap(),
+        before,
+        "a refused step changed the state"
+    );
     // Fixed parameters cannot change after initialization.
     assert!(u.set_real(var(&u, "k_n"), 0, &[5e3]).is_err());
 }
@@ -193,7 +197,13 @@ fn bed_resource_and_snapshots() {
     // Ship a bed of 10 particles as resources/bed.dat: the unit must load it.
     let mut p = hotbed::dem::Particles::default();
     for k in 0..10 {
-        p.push([0.003 + 0.003 * k as f64, 0.01, 0.002], 0.002, 2526.0, 320.0, false);
+        p.push(
+            [0.003 + 0.003 * k as f64, 0.01, 0.002],
+            0.002,
+            2526.0,
+            320.0,
+            false,
+        );
     }
     save_bed(&dir.path().join(hotbed::dem::BED_RESOURCE), &p).unwrap();
     let mut u = unit_in(dir.path(), 2.5e-5).unwrap();

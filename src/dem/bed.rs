@@ -130,8 +130,11 @@ pub fn settle(
 ) -> Result<Particles, DemError> {
     let mut params = DemParams::from_scene(scene);
     params.damping = damping;
-    let kernel = Kernel::new(scene.domain.grid(), scene.particles.kernel_width.clamp(0.5, 3.5))
-        .map_err(DemError::Setup)?;
+    let kernel = Kernel::new(
+        scene.domain.grid(),
+        scene.particles.kernel_width.clamp(0.5, 3.5),
+    )
+    .map_err(DemError::Setup)?;
     let mut s = DemSolver::with_params(params.clone(), particles, kernel.clone())?;
     // The fastest step the seed's criterion allows.
     params.dt = s.contact_time() / 10.0;
@@ -302,7 +305,12 @@ pub fn load_bed(path: &Path) -> Result<Particles, DemError> {
             f[k].parse::<f64>()
                 .ok()
                 .filter(|v| v.is_finite())
-                .ok_or_else(|| bad(ln + 1, format!("column {} = `{}` is not a number", k + 1, f[k])))
+                .ok_or_else(|| {
+                    bad(
+                        ln + 1,
+                        format!("column {} = `{}` is not a number", k + 1, f[k]),
+                    )
+                })
         };
         let id: u32 = f[0]
             .parse()

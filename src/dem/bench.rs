@@ -99,7 +99,11 @@ pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
 }
 
 /// Time `steps` DEM steps of the settled bed on a pool of `threads` threads.
-pub fn bench(n_particles_target: usize, threads: usize, steps: usize) -> Result<BenchResult, DemError> {
+pub fn bench(
+    n_particles_target: usize,
+    threads: usize,
+    steps: usize,
+) -> Result<BenchResult, DemError> {
     let (scene, p) = bench_bed(n_particles_target)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -117,12 +121,7 @@ pub fn bench(n_particles_target: usize, threads: usize, steps: usize) -> Result<
             s.step()?;
         }
         let seconds = t0.elapsed().as_secs_f64();
-        let contacts = s
-            .list
-            .entries
-            .iter()
-            .filter(|e| e.f != [0.0; 3])
-            .count();
+        let contacts = s.list.entries.iter().filter(|e| e.f != [0.0; 3]).count();
         Ok(BenchResult {
             n_particles: s.len(),
             threads,
@@ -174,7 +173,11 @@ pub fn write_liggghts_data(path: &Path, p: &Particles, size: [f64; 3]) -> Result
     };
     let f = std::fs::File::create(path).map_err(err)?;
     let mut w = std::io::BufWriter::new(f);
-    writeln!(w, "LIGGGHTS data file written by hotbed (settled DEM bench bed)\n").map_err(err)?;
+    writeln!(
+        w,
+        "LIGGGHTS data file written by hotbed (settled DEM bench bed)\n"
+    )
+    .map_err(err)?;
     writeln!(w, "{} atoms\n1 atom types\n", p.len()).map_err(err)?;
     writeln!(w, "0 {:e} xlo xhi", size[0]).map_err(err)?;
     writeln!(w, "0 {:e} ylo yhi", size[1]).map_err(err)?;

@@ -130,8 +130,8 @@ pub struct DemSolver {
 impl DemSolver {
     /// A solver for `scene` with the given particles (from [`super::bed`]).
     pub fn new(scene: &Scene, particles: Particles) -> Result<DemSolver, DemError> {
-        let kernel =
-            Kernel::new(scene.domain.grid(), scene.particles.kernel_width).map_err(DemError::Setup)?;
+        let kernel = Kernel::new(scene.domain.grid(), scene.particles.kernel_width)
+            .map_err(DemError::Setup)?;
         DemSolver::with_params(DemParams::from_scene(scene), particles, kernel)
     }
 
@@ -216,12 +216,7 @@ impl DemSolver {
         SearchBox {
             size: self.params.size,
             skin: self.params.skin,
-            d_max: self
-                .particles
-                .diameter
-                .iter()
-                .cloned()
-                .fold(0.0, f64::max),
+            d_max: self.particles.diameter.iter().cloned().fold(0.0, f64::max),
         }
     }
 
@@ -429,7 +424,8 @@ impl DemSolver {
             let partner = if b >= WALL_KEY0 {
                 format!(
                     "wall {}",
-                    ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"][(b - WALL_KEY0) as usize]
+                    ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"]
+                        [(b - WALL_KEY0) as usize]
                 )
             } else {
                 format!("particle {b}")
@@ -468,11 +464,10 @@ impl DemSolver {
             .with_min_len(BLOCK)
             .for_each(|(i, x)| *x = axpy(*x, h, v[i]));
         let size = self.params.size;
-        let out = p
-            .x
-            .par_iter()
-            .with_min_len(BLOCK)
-            .position_first(|x| (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a])));
+        let out =
+            p.x.par_iter()
+                .with_min_len(BLOCK)
+                .position_first(|x| (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a])));
         if let Some(i) = out {
             let x = p.x[i];
             return Err(DemError::Escaped(format!(
@@ -563,7 +558,10 @@ impl DemSolver {
             u: rows.iter().map(|r| r.0).collect(),
             grad_p: rows.iter().map(|r| r.1).collect(),
             rho: rows.iter().map(|r| r.2).collect(),
-            eps: rows.iter().map(|r| r.3.clamp(EPS_MIN_CLOSURE, 1.0)).collect(),
+            eps: rows
+                .iter()
+                .map(|r| r.3.clamp(EPS_MIN_CLOSURE, 1.0))
+                .collect(),
             mu: gas.mu,
         };
         rows.iter().map(|r| r.4).collect()

@@ -49,7 +49,11 @@ const MAX_OVERLAP: usize = 17;
 const PARAM0: usize = 18;
 const PARAM_NAMES: [(&str, &str, &str); 9] = [
     ("gas_viscosity", "Gas viscosity mu", "Pa.s"),
-    ("gas_conductivity", "Gas thermal conductivity k_f", "W/(m.K)"),
+    (
+        "gas_conductivity",
+        "Gas thermal conductivity k_f",
+        "W/(m.K)",
+    ),
     ("gas_cp", "Gas heat capacity Cp", "J/(kg.K)"),
     ("k_n", "Normal spring stiffness", "N/m"),
     ("k_t", "Tangential spring stiffness", "N/m"),
@@ -90,12 +94,32 @@ fn table(cells: usize, scene: &Scene, start: &GasFields, params: &[f64; 9]) -> V
     use Variability::*;
     let mut v = Vec::new();
     let inputs = [
-        ("u_gas_x", "Interstitial gas velocity x at cell centres", "m/s", start.u[0][0]),
-        ("u_gas_y", "Interstitial gas velocity y at cell centres", "m/s", start.u[1][0]),
-        ("u_gas_z", "Interstitial gas velocity z at cell centres", "m/s", start.u[2][0]),
+        (
+            "u_gas_x",
+            "Interstitial gas velocity x at cell centres",
+            "m/s",
+            start.u[0][0],
+        ),
+        (
+            "u_gas_y",
+            "Interstitial gas velocity y at cell centres",
+            "m/s",
+            start.u[1][0],
+        ),
+        (
+            "u_gas_z",
+            "Interstitial gas velocity z at cell centres",
+            "m/s",
+            start.u[2][0],
+        ),
         ("p_gas", "Gas pressure at cell centres", "Pa", start.p[0]),
         ("T_gas", "Gas temperature at cell centres", "K", start.t[0]),
-        ("rho_gas", "Gas density at cell centres", "kg/m3", start.rho[0]),
+        (
+            "rho_gas",
+            "Gas density at cell centres",
+            "kg/m3",
+            start.rho[0],
+        ),
     ];
     for (n, d, u, s) in inputs {
         v.push(VarSpec::real(n, d, Input, Continuous, Some(s), u, cells));
@@ -122,7 +146,11 @@ fn table(cells: usize, scene: &Scene, start: &GasFields, params: &[f64; 9]) -> V
     });
     for (n, d, u) in [
         ("kinetic_energy", "Particle kinetic energy", "J"),
-        ("mean_particle_temperature", "Mean particle temperature", "K"),
+        (
+            "mean_particle_temperature",
+            "Mean particle temperature",
+            "K",
+        ),
         ("particle_enthalpy", "sum m_a Cp_p T_a", "J"),
         ("max_overlap_ratio", "Largest overlap / d", ""),
     ] {
@@ -305,7 +333,10 @@ impl Unit for DemUnit {
         for (k, v) in c.params.iter().enumerate() {
             let ok = v.is_finite() && *v > 0.0 && (!(k == 5 || k == 6) || *v <= 1.0);
             if !(ok || (k == 7 && *v == 0.0)) {
-                return Err(format!("parameter {} = {v} is out of range", PARAM_NAMES[k].0));
+                return Err(format!(
+                    "parameter {} = {v} is out of range",
+                    PARAM_NAMES[k].0
+                ));
             }
         }
         c.inputs.mu = mu;
@@ -318,7 +349,8 @@ impl Unit for DemUnit {
         params.cp = cp_p;
         let kernel = c.solver.kernel.clone();
         let particles = c.solver.particles.clone();
-        let solver = DemSolver::with_params(params, particles, kernel).map_err(|e| e.to_string())?;
+        let solver =
+            DemSolver::with_params(params, particles, kernel).map_err(|e| e.to_string())?;
         for w in &solver.warnings {
             log.warning(w);
         }
@@ -373,7 +405,9 @@ impl Unit for DemUnit {
             .unwrap_or_default();
         if (PARAM0..PARAM0 + 9).contains(&var) || var == VTK_INTERVAL {
             if initialized {
-                return Err(format!("{name} is a fixed parameter: set it before initialization"));
+                return Err(format!(
+                    "{name} is a fixed parameter: set it before initialization"
+                ));
             }
             if start != 0 || values.len() != 1 {
                 return Err(format!("{name} is a scalar"));
@@ -401,7 +435,9 @@ impl Unit for DemUnit {
 
     fn get_integer(&self, var: usize, start: usize, out: &mut [i32]) -> UnitResult {
         if var != N_PARTICLES || start != 0 || out.len() != 1 {
-            return Err(format!("variable {var} is not an Integer scalar of this unit"));
+            return Err(format!(
+                "variable {var} is not an Integer scalar of this unit"
+            ));
         }
         out[0] = self.core.solver.len() as i32;
         Ok(())
@@ -409,14 +445,18 @@ impl Unit for DemUnit {
 
     fn get_string(&self, var: usize) -> UnitResult<String> {
         if var != OUTPUT_DIR {
-            return Err(format!("variable {var} is not a String variable of this unit"));
+            return Err(format!(
+                "variable {var} is not a String variable of this unit"
+            ));
         }
         Ok(self.core.output_dir.clone())
     }
 
     fn set_string(&mut self, var: usize, value: &str) -> UnitResult {
         if var != OUTPUT_DIR {
-            return Err(format!("variable {var} is not a String variable of this unit"));
+            return Err(format!(
+                "variable {var} is not a String variable of this unit"
+            ));
         }
         if self.core.initialized {
             return Err("output_dir is a fixed parameter: set it before initialization".into());
