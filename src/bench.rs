@@ -4,7 +4,8 @@ use crate::run::{run_scene, Frame, RunOptions};
 
 /// `hotbed bench gas`: time per fluid step and ICCG iterations per solve.
 pub fn gas() -> Result<(), String> {
-    crate::gas::bench::run_and_print()
+    crate::gas::bench::bench(200, true);
+    Ok(())
 }
 
 /// `hotbed bench dem`: particle-steps per second on dense settled beds.
@@ -14,7 +15,17 @@ pub fn dem(
     steps: usize,
     liggghts_data: Option<&std::path::Path>,
 ) -> Result<(), String> {
-    crate::dem::bench::run_and_print(particles, threads, steps, liggghts_data)
+    if let Some(dir) = liggghts_data {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        for &n in particles {
+            let (scene, bed) = crate::dem::bench::bench_bed(n).map_err(|e| e.to_string())?;
+            let f = dir.join(format!("bed_{n}.data"));
+            let size = [scene.domain.lx, scene.domain.ly, scene.domain.lz];
+            crate::dem::bench::write_liggghts_data(&f, &bed, size).map_err(|e| e.to_string())?;
+            println!("wrote {} ({} particles)", f.display(), bed.len());
+        }
+    }
+    crate::dem::bench::print_bench(particles, threads, steps).map_err(|e| e.to_string())
 }
 
 fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {

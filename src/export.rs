@@ -116,12 +116,44 @@ pub fn export_unit<U: Unit>(
 
 /// Export both units of `scene` into `out_dir`: `hotbed_gas.fmu` and `hotbed_dem.fmu`.
 pub fn export_scene(scene: &Scene, out_dir: &Path) -> Result<[PathBuf; 2], ExportError> {
-    let dem_res = crate::dem::export_resources(scene).map_err(|why| ExportError::Unit {
-        unit: "hotbed_dem".into(),
-        why,
-    })?;
+    let dem_res = dem_resources(scene)?;
     Ok([
         export_unit::<crate::gas::GasUnit>(scene, Vec::new(), out_dir)?,
         export_unit::<crate::dem::DemUnit>(scene, dem_res, out_dir)?,
     ])
+}
+
+/// The DEM unit's extra resources: a `Fill` bed settled once (cached under the system temp
+/// folder by a hash of what the bed depends on), shipped as `resources/bed.dat` so every
+/// instance starts from the same packed bed. Other beds are built by the unit itself.
+pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
+    use crate::scene::Bed;
+    if !matches!(scene.particles.bed, Bed::Fill { .. }) {
+        return Ok(Vec::new());
+    }
+    let key = format!(
+        "{}|{}|{}|{:?}",
+        toml::to_string(&scene.particles).unwrap_or_default(),
+        toml::to_string(&scene.domain).unwrap_or_default(),
+        toml::to_string(&scene.time).unwrap_or_default(),
+        scene.gas.gravity
+    );
+    let mut h = fmi2_shell::hash::Fnv128::default();
+    h.write(key.as_bytes());
+    let dir = std::env::temp_dir().join("hotbed-beds");
+    let file = dir.join(format!("{:032x}.dat", h.finish()));
+    let unit = |why: String| ExportError::Unit {
+        unit: "hotbed_dem".into(),
+        why,
+    };
+    if !file.is_file() {
+        let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
+        std::fs::create_dir_all(&dir).map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
+        // Write then rename, so a concurrent reader never sees half a bed.
+        let tmp = dir.join(format!("{}.{}.tmp", file.display(), std::process::id()));
+        crate::dem::bed::save_bed(&tmp, &bed).map_err(|e| unit(e.to_string()))?;
+        std::fs::rename(&tmp, &file).map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
+    }
+    let bytes = std::fs::read(&file).map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
+    Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)])
 }

@@ -1,10 +1,21 @@
 //! hotbed: CFD-DEM heat transfer in gas-solid fluidized beds (Patil et al., Chem. Eng. Sci. 2014),
 //! as two FMI 2.0 co-simulation units and a master that couples them.
+//!
+//! The pipeline reads like the physics: [`gas`] (the volume-averaged compressible gas with
+//! energy) and [`dem`] (soft-sphere particles with temperatures) are two units behind the FMI
+//! 2.0 shell (`fmi2-shell`); [`master`] couples them; [`run`] drives a [`scene`] end to end and
+//! [`report`] analyses it ([`analysis`], [`plot`]).
 
 pub mod analysis;
+pub mod bench;
+pub mod dem;
+pub mod export;
+pub mod gas;
 pub mod grid;
 pub mod master;
 pub mod plot;
 pub mod presets;
+pub mod report;
+pub mod run;
 pub mod scene;
 pub mod units;

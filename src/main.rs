@@ -1,1 +1,175 @@
-fn main() {}
+//! The `hotbed` command-line program.
+
+use clap::{Parser, Subcommand};
+use hotbed::run::RunOptions;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(name = "hotbed", version, about = "CFD-DEM heat transfer in fluidised beds, as FMI 2.0 co-simulation units")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a scene end to end through both FMUs (default: the embedded default scene).
+    Run {
+        /// A preset name (default, scene_a, scene_b_d2_t700_f17.55, ...) or a scene TOML file.
+        scene: Option<String>,
+        /// Coupling scheme: jacobi, gauss_seidel_dem_first, gauss_seidel_gas_first, iterative.
+        #[arg(long)]
+        scheme: Option<String>,
+        /// Macro (communication) step [s], a whole multiple of the fluid step.
+        #[arg(long)]
+        macro_step: Option<f64>,
+        /// End time [s] (overrides the scene).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Output folder (overrides the scene).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Couple the Rust units directly, without the FMI boundary.
+        #[arg(long)]
+        in_process: bool,
+        /// Extrapolate coupling inputs linearly.
+        #[arg(long)]
+        extrapolate: bool,
+        /// Resume from the states a stopped run left (e.g. out/default/resume).
+        #[arg(long)]
+        resume: Option<PathBuf>,
+    },
+    /// Write a scene's two FMUs (hotbed_gas.fmu, hotbed_dem.fmu).
+    Export {
+        scene: String,
+        #[arg(long, default_value = "fmus")]
+        out: PathBuf,
+    },
+    /// Print a preset scene as TOML (a starting point for your own).
+    Scene { name: String },
+    /// Benchmarks (they print figures; nothing is asserted).
+    Bench {
+        #[command(subcommand)]
+        what: Bench,
+    },
+}
+
+#[derive(Subcommand)]
+enum Bench {
+    /// Gas solver: time per fluid step and ICCG iterations on 30x2x80 and 64x64x64.
+    Gas,
+    /// DEM: particle-steps per second on a dense settled bed, 1 and 2 threads.
+    Dem {
+        /// Target particle counts.
+        #[arg(long, value_delimiter = ',', default_value = "50000,130000")]
+        particles: Vec<usize>,
+        /// Thread counts.
+        #[arg(long, value_delimiter = ',', default_value = "1,2")]
+        threads: Vec<usize>,
+        /// DEM steps per measurement.
+        #[arg(long, default_value_t = 2000)]
+        steps: usize,
+        /// Also write the settled beds as LIGGGHTS data files into this folder.
+        #[arg(long)]
+        liggghts_data: Option<PathBuf>,
+    },
+    /// The cost of the FMI boundary: the same scene through the FMUs and in process.
+    Overhead {
+        scene: Option<String>,
+        #[arg(long, default_value_t = 0.02)]
+        t_end: f64,
+    },
+    /// Coupling study: each scheme's error at several macro steps against a tight reference.
+    Coupling {
+        scene: Option<String>,
+        #[arg(long, default_value_t = 0.01)]
+        t_end: f64,
+    },
+}
+
+fn main() -> ExitCode {
+    env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
+    let cli = Cli::parse();
+    let result = match cli.command.unwrap_or(Command::Run {
+        scene: None,
+        scheme: None,
+        macro_step: None,
+        t_end: None,
+        out: None,
+        in_process: false,
+        extrapolate: false,
+        resume: None,
+    }) {
+        Command::Run {
+            scene,
+            scheme,
+            macro_step,
+            t_end,
+            out,
+            in_process,
+            extrapolate,
+            resume,
+        } => (|| {
+            let mut s = hotbed::presets::load(scene.as_deref().unwrap_or("default"))
+                .map_err(|e| e.to_string())?;
+            if extrapolate {
+                s.coupling.extrapolate = true;
+            }
+            let opts = RunOptions {
+                scheme,
+                macro_step,
+                t_end,
+                out_dir: out,
+                in_process,
+                resume,
+                ..Default::default()
+            };
+            println!("hotbed: running scene `{}` ({})", s.name, s.description);
+            let rec = hotbed::run::run_scene(&s, &opts).map_err(|e| e.to_string())?;
+            let out = opts.out_dir.unwrap_or_else(|| PathBuf::from(&s.output.dir));
+            println!(
+                "done: {} macro steps in {:.1} s; results in {}",
+                rec.steps,
+                rec.wall_seconds,
+                out.display()
+            );
+            let summary = std::fs::read_to_string(out.join("summary.json")).unwrap_or_default();
+            println!("{summary}");
+            Ok(())
+        })(),
+        Command::Export { scene, out } => (|| {
+            let s = hotbed::presets::load(&scene).map_err(|e| e.to_string())?;
+            let paths = hotbed::export::export_scene(&s, &out).map_err(|e| e.to_string())?;
+            for p in paths {
+                println!("wrote {}", p.display());
+            }
+            Ok(())
+        })(),
+        Command::Scene { name } => hotbed::presets::load(&name)
+            .map(|s| print!("{}", s.to_toml()))
+            .map_err(|e| e.to_string()),
+        Command::Bench { what } => match what {
+            Bench::Gas => hotbed::bench::gas(),
+            Bench::Dem {
+                particles,
+                threads,
+                steps,
+                liggghts_data,
+            } => hotbed::bench::dem(&particles, &threads, steps, liggghts_data.as_deref()),
+            Bench::Overhead { scene, t_end } => {
+                hotbed::bench::overhead(scene.as_deref().unwrap_or("default"), t_end)
+            }
+            Bench::Coupling { scene, t_end } => {
+                hotbed::bench::coupling_study(scene.as_deref().unwrap_or("default"), t_end)
+            }
+        },
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hotbed: error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -82,7 +82,7 @@ pub struct Frame {
 /// Resources for a unit: the scene and, for the DEM, the settled bed.
 pub fn unit_resources(scene: &Scene, unit: &str) -> Result<crate::export::Resources, RunError> {
     match unit {
-        "dem" => crate::dem::export_resources(scene).map_err(RunError::Io),
+        "dem" => Ok(crate::export::dem_resources(scene)?),
         _ => Ok(Vec::new()),
     }
 }
@@ -417,4 +417,10 @@ pub fn write_outputs(
         crate::report::plots(scene, rec, out).map_err(RunError::Io)?;
     }
     Ok(())
+}
+
+impl From<crate::master::FmuError> for RunError {
+    fn from(e: crate::master::FmuError) -> Self {
+        RunError::Master(MasterError::from(e))
+    }
 }
