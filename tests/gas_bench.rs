@@ -6,3 +6,10 @@
 fn gas_bench() {
     hotbed::gas::bench::bench(200, true);
 }
+
+/// Only the paper's 30 x 2 x 80 grid (quick profiling run).
+#[test]
+#[ignore]
+fn gas_bench_bubble_grid() {
+    hotbed::gas::bench::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 400);
+}

@@ -1,6 +1,7 @@
 //! Gas solver, flow verification: plane Poiseuille flow (with observed order), Ergun pressure
 //! drop through a fixed porosity field, and stability of the implicit drag.
 
+#![allow(clippy::needless_range_loop)]
 mod gas_common;
 use gas_common::{ergun_beta, scene};
 use hotbed::gas::{Coupling, GasSolver};

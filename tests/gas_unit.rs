@@ -53,7 +53,11 @@ vtk_interval = 0.002
 "#;
 
 fn var(u: &GasUnit, name: &str) -> usize {
-    u.variables().vars.iter().position(|v| v.name == name).unwrap_or_else(|| panic!("no variable {name}"))
+    u.variables()
+        .vars
+        .iter()
+        .position(|v| v.name == name)
+        .unwrap_or_else(|| panic!("no variable {name}"))
 }
 
 fn unit() -> (GasUnit, tempfile::TempDir) {
@@ -88,13 +92,21 @@ fn bad_inputs_are_refused_with_field_and_cell() {
     let por = var(&u, "porosity");
     let beta = var(&u, "beta");
     // cell (1, 1, 2) -> flat index 1 + 4 * (1 + 2 * 2) = 21
-    for (v, value, field) in [(por, f64::NAN, "porosity"), (por, 1.2, "porosity"), (beta, -1.0, "beta")] {
+    for (v, value, field) in [
+        (por, f64::NAN, "porosity"),
+        (por, 1.2, "porosity"),
+        (beta, -1.0, "beta"),
+    ] {
         u.set_real(v, 21, &[value]).unwrap();
         let e = u.do_step(t, 1e-3, &log).unwrap_err();
-        assert!(e.contains(field) && e.contains("i=1, j=1, k=2") && e.contains("21"), "{e}");
+        assert!(
+            e.contains(field) && e.contains("i=1, j=1, k=2") && e.contains("21"),
+            "{e}"
+        );
         assert_eq!(u.time(), t);
         assert_eq!(outputs(&u), before, "state changed by a refused step");
-        u.set_real(v, 21, &[if v == por { 1.0 } else { 0.0 }]).unwrap();
+        u.set_real(v, 21, &[if v == por { 1.0 } else { 0.0 }])
+            .unwrap();
     }
     let e = u.do_step(t, 1.5e-3, &log).unwrap_err();
     assert!(e.contains("0.0015") && e.contains("0.001"), "{e}");
@@ -107,14 +119,22 @@ fn restore_and_step_is_bit_identical_and_writes_vtk() {
     let (mut u, dir) = unit();
     let log = Log::silent();
     let out = dir.path().join("out");
-    u.set_string(var(&u, "output_dir"), out.to_str().unwrap()).unwrap();
+    u.set_string(var(&u, "output_dir"), out.to_str().unwrap())
+        .unwrap();
     let por = var(&u, "porosity");
     let beta = var(&u, "beta");
     let hs = var(&u, "heat_source");
     let hc = var(&u, "heat_coeff");
     let eps: Vec<f64> = (0..64).map(|c| if c < 32 { 0.45 } else { 1.0 }).collect();
     u.set_real(por, 0, &eps).unwrap();
-    u.set_real(beta, 0, &eps.iter().map(|e| if *e < 1.0 { 3000.0 } else { 0.0 }).collect::<Vec<_>>()).unwrap();
+    u.set_real(
+        beta,
+        0,
+        &eps.iter()
+            .map(|e| if *e < 1.0 { 3000.0 } else { 0.0 })
+            .collect::<Vec<_>>(),
+    )
+    .unwrap();
     u.set_real(hc, 0, &vec![100.0; 64]).unwrap();
     u.set_real(hs, 0, &vec![100.0 * 310.0; 64]).unwrap();
     u.do_step(0.0, 3e-3, &log).unwrap();
@@ -126,7 +146,13 @@ fn restore_and_step_is_bit_identical_and_writes_vtk() {
     u.restore_state(&restored).unwrap();
     u.do_step(u.time(), 3e-3, &log).unwrap();
     let second = outputs(&u);
-    assert!(first.iter().zip(&second).all(|(a, b)| a.to_bits() == b.to_bits()), "restore + step differs");
+    assert!(
+        first
+            .iter()
+            .zip(&second)
+            .all(|(a, b)| a.to_bits() == b.to_bits()),
+        "restore + step differs"
+    );
     // the nozzle jet (5 m/s, 600 K) switched off at 4 ms; hot gas entered the bed
     let mut t = vec![0.0; 64];
     u.get_real(var(&u, "T_gas"), 0, &mut t).unwrap();

@@ -150,36 +150,38 @@ pub fn largest_stable_dt(sim_time: f64) -> (f64, Vec<(f64, String)>) {
     (best, log)
 }
 
-/// Print time per fluid step, microseconds per cell and step, and ICCG iterations per solve
-/// on the paper's 30 x 2 x 80 grid and on 64^3, then the largest stable fluid step.
-pub fn bench(steps: usize, stability: bool) {
-    println!("gas solver benchmark ({steps} fluid steps per case, after 20 warm-up steps)");
-    for (cells, size, dt) in [
-        ([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5),
-        ([64, 64, 64], [0.64, 0.64, 0.64], 2.5e-5),
-    ] {
-        let scene = bubble_scene(dt, cells, size);
-        let mut gas = GasSolver::new(&scene).expect("scene");
-        let c = fixed_bed(&gas, 0.002);
-        gas.set_coupling(&c).expect("coupling");
-        let n = cells.iter().product::<usize>() as f64;
-        let steps_here = if n > 1e5 {
-            steps.div_ceil(10).max(3)
-        } else {
-            steps
-        };
-        if let Err(e) = time_steps(&mut gas, 20) {
-            println!("{cells:?}: warm-up failed: {e}");
-            continue;
-        }
-        match time_steps(&mut gas, steps_here) {
-            Ok((t, it)) => println!(
-                "{:>2}x{}x{} ({} cells): {:.3} ms/step, {:.3} us/cell/step; ICCG iterations per solve: energy {:.1}, momentum {:.1}, pressure {:.1}; pressure loops/step {:.2}",
-                cells[0], cells[1], cells[2], n, t * 1e3, t * 1e6 / n, it[0], it[1], it[2], it[3]
-            ),
-            Err(e) => println!("{cells:?}: failed: {e}"),
-        }
+/// Time the jet scene with a fixed bed on one grid and print the figures.
+pub fn bench_grid(cells: [usize; 3], size: [f64; 3], dt: f64, steps: usize) {
+    let scene = bubble_scene(dt, cells, size);
+    let mut gas = GasSolver::new(&scene).expect("scene");
+    let c = fixed_bed(&gas, 0.002);
+    gas.set_coupling(&c).expect("coupling");
+    let n = cells.iter().product::<usize>() as f64;
+    if let Err(e) = time_steps(&mut gas, 20) {
+        println!("{cells:?}: warm-up failed: {e}");
+        return;
     }
+    match time_steps(&mut gas, steps) {
+        Ok((t, it)) => println!(
+            "{}x{}x{} ({} cells): {:.3} ms/step, {:.3} us/cell/step; ICCG iterations per solve: energy {:.1}, momentum {:.1}, pressure {:.1}; pressure loops/step {:.2}",
+            cells[0], cells[1], cells[2], n, t * 1e3, t * 1e6 / n, it[0], it[1], it[2], it[3]
+        ),
+        Err(e) => println!("{cells:?}: failed: {e}"),
+    }
+}
+
+/// Print time per fluid step, microseconds per cell and step, and ICCG iterations per solve
+/// on the paper's 30 x 2 x 80 grid (`steps` steps) and on 64^3 (a tenth of them, at least 3),
+/// then (with `stability`) the largest stable fluid step of the jet scene.
+pub fn bench(steps: usize, stability: bool) {
+    println!("gas solver benchmark (after 20 warm-up steps per case)");
+    bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, steps);
+    bench_grid(
+        [64, 64, 64],
+        [0.64, 0.64, 0.64],
+        2.5e-5,
+        steps.div_ceil(10).max(3),
+    );
     if stability {
         let (best, log) = largest_stable_dt(0.02);
         for (dt, v) in &log {

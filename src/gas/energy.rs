@@ -20,6 +20,7 @@ pub fn eps_k_eff(eps: f64) -> f64 {
 }
 
 impl GasSolver {
+    #[inline(never)]
     pub(super) fn energy_step(&mut self, dt: f64) -> Result<SolveStats, GasError> {
         let lay = self.lay;
         let cp = self.cp;

@@ -310,7 +310,7 @@ impl Stencil7 {
                 it += 1;
                 self.apply(&d, &mut q);
                 let dq: f64 = d.iter().zip(&q).map(|(a, b)| a * b).sum();
-                if !(dq > 0.0) {
+                if dq.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                     break;
                 }
                 let alpha = rz / dq;

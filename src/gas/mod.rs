@@ -19,6 +19,9 @@
 //! All symmetric positive-definite systems are solved with ICCG on the 7-point stencil
 //! ([`iccg`]); every solve reports a [`SolveStats`].
 
+// Flat arrays indexed by cell and axis are the layout of this solver: index loops read best.
+#![allow(clippy::needless_range_loop)]
+
 pub mod bench;
 pub mod boundary;
 pub mod energy;

@@ -16,6 +16,7 @@ use super::tvd::face_value;
 use super::GasError;
 
 impl GasSolver {
+    #[inline(never)]
     pub(super) fn momentum_step(&mut self, dt: f64) -> Result<[Option<SolveStats>; 3], GasError> {
         let lay = self.lay;
         let mu = self.mu;

@@ -47,12 +47,13 @@ impl GasSolver {
     }
 
     /// Face coefficients G, F* and R for the current density iterate `w.rho_k`.
+    #[inline(never)]
     fn face_coefficients(&mut self, dt: f64) {
         let lay = self.lay;
         for a in 0..3 {
             let sa = lay.s[a];
             let [b, c] = Layout::tangential(a);
-            let top = if self.periodic[a] { lay.n[a] } else { lay.n[a] };
+            let top = lay.n[a];
             let lo = if self.periodic[a] { 1 } else { 0 };
             for tc in 1..=lay.n[c] {
                 for tb in 1..=lay.n[b] {
@@ -97,6 +98,7 @@ impl GasSolver {
         }
     }
 
+    #[inline(never)]
     pub(super) fn pressure_step(&mut self, dt: f64, stats: &mut StepStats) -> Result<(), GasError> {
         let lay = self.lay;
         let gas = self.fluid.model == FluidModel::IdealGas;

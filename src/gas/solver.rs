@@ -20,7 +20,7 @@ use std::sync::Arc;
 
 /// The complete evolving state (padded arrays, see [`Layout`]). Restoring it and stepping again
 /// gives bit-identical results: the ICCG warm starts are the fields themselves.
-#[derive(Clone, Debug, Serialize, Deserialize)]
+#[derive(Debug, Serialize, Deserialize)]
 pub struct GasState {
     /// Time \[s\].
     pub time: f64,
@@ -42,6 +42,38 @@ pub struct GasState {
     pub u: [Vec<f64>; 3],
     /// Face mass fluxes eps rho u of the last step \[kg/(m2 s)\].
     pub flux: [Vec<f64>; 3],
+}
+
+impl Clone for GasState {
+    fn clone(&self) -> Self {
+        GasState {
+            time: self.time,
+            steps: self.steps,
+            eps: self.eps.clone(),
+            mass: self.mass.clone(),
+            mass_prev: self.mass_prev.clone(),
+            rho: self.rho.clone(),
+            p: self.p.clone(),
+            t: self.t.clone(),
+            u: self.u.clone(),
+            flux: self.flux.clone(),
+        }
+    }
+    /// Field-wise, reusing the allocations (the per-step backup must not allocate).
+    fn clone_from(&mut self, s: &Self) {
+        self.time = s.time;
+        self.steps = s.steps;
+        self.eps.clone_from(&s.eps);
+        self.mass.clone_from(&s.mass);
+        self.mass_prev.clone_from(&s.mass_prev);
+        self.rho.clone_from(&s.rho);
+        self.p.clone_from(&s.p);
+        self.t.clone_from(&s.t);
+        for a in 0..3 {
+            self.u[a].clone_from(&s.u[a]);
+            self.flux[a].clone_from(&s.flux[a]);
+        }
+    }
 }
 
 /// Coupling inputs from the particle side, one value per interior cell in grid order.
@@ -206,7 +238,9 @@ impl GasSolver {
             molar_mass: g.molar_mass,
             pressure: g.pressure,
         };
-        if g.model == FluidModel::ConstantDensity && !(fluid.density > 0.0) {
+        if g.model == FluidModel::ConstantDensity
+            && fluid.density.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        {
             return Err(GasError::Scene(
                 "constant_density needs gas.density > 0".into(),
             ));
@@ -816,7 +850,11 @@ impl GasSolver {
 pub fn steps_in(h: f64, dt: f64) -> Result<usize, GasError> {
     let r = h / dt;
     let n = r.round();
-    if !(h > 0.0) || !r.is_finite() || n < 1.0 || (r - n).abs() > 1e-9 * n {
+    if h.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+        || !r.is_finite()
+        || n < 1.0
+        || (r - n).abs() > 1e-9 * n
+    {
         return Err(GasError::StepSize { h, dt });
     }
     Ok(n as usize)
