@@ -221,7 +221,7 @@ impl Stencil7 {
         Ok(())
     }
 
-    /// z = M^-1 r.
+    /// z = M^-1 r (rows peeled so that the inner loops carry no branches).
     fn precondition(&self, r: &[f64], z: &mut [f64]) {
         let [nx, ny, nz] = self.dims;
         let sxy = nx * ny;
@@ -230,19 +230,19 @@ impl Stencil7 {
         for k in 0..nz {
             for j in 0..ny {
                 let b = nx * (j + ny * k);
-                for i in 0..nx {
-                    let c = b + i;
+                for c in b..b + nx {
                     let mut acc = r[c];
-                    if i > 0 {
-                        acc += ox[c - 1] * z[c - 1];
-                    }
                     if j > 0 {
                         acc += oy[c - nx] * z[c - nx];
                     }
                     if k > 0 {
                         acc += oz[c - sxy] * z[c - sxy];
                     }
-                    z[c] = acc * ip[c];
+                    z[c] = acc;
+                }
+                z[b] *= ip[b];
+                for c in b + 1..b + nx {
+                    z[c] = (z[c] + ox[c - 1] * z[c - 1]) * ip[c];
                 }
             }
         }
@@ -250,19 +250,19 @@ impl Stencil7 {
         for k in (0..nz).rev() {
             for j in (0..ny).rev() {
                 let b = nx * (j + ny * k);
-                for i in (0..nx).rev() {
-                    let c = b + i;
+                let (up_y, up_z) = (j + 1 < ny, k + 1 < nz);
+                for c in b..b + nx {
                     let mut acc = 0.0;
-                    if i + 1 < nx {
-                        acc += ox[c] * z[c + 1];
-                    }
-                    if j + 1 < ny {
+                    if up_y {
                         acc += oy[c] * z[c + nx];
                     }
-                    if k + 1 < nz {
+                    if up_z {
                         acc += oz[c] * z[c + sxy];
                     }
                     z[c] += acc * ip[c];
+                }
+                for c in (b..b + nx - 1).rev() {
+                    z[c] += ox[c] * z[c + 1] * ip[c];
                 }
             }
         }
