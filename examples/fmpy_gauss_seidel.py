@@ -84,7 +84,7 @@ def main():
     a = ap.parse_args()
 
     gas, dem = Unit(a.gas_fmu, "gas"), Unit(a.dem_fmu, "dem")
-    h = a.step or gas.md.defaultExperiment.stepSize
+    h = a.step or float(gas.md.defaultExperiment.stepSize)
     for u in (gas, dem):
         u.fmu.setupExperiment(startTime=0.0, stopTime=a.t_end)
         u.fmu.enterInitializationMode()

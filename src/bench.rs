@@ -42,7 +42,10 @@ fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {
 /// `hotbed bench overhead`: the same scene coupled through the FMUs and in process.
 pub fn overhead(scene: &str, t_end: f64) -> Result<(), String> {
     let s = crate::presets::load(scene).map_err(|e| e.to_string())?;
-    println!("FMI boundary cost on scene `{}`, {t_end} s simulated, scheme {}", s.name, s.coupling.scheme);
+    println!(
+        "FMI boundary cost on scene `{}`, {t_end} s simulated, scheme {}",
+        s.name, s.coupling.scheme
+    );
     let mut best = [f64::INFINITY; 2];
     let mut last: [Option<Frame>; 2] = [None, None];
     for rep in 0..3 {
@@ -59,15 +62,26 @@ pub fn overhead(scene: &str, t_end: f64) -> Result<(), String> {
             );
         }
     }
-    println!("best of 3: FMU {:.3} s, in-process {:.3} s, overhead {:+.2} %", best[0], best[1], 100.0 * (best[0] / best[1] - 1.0));
+    println!(
+        "best of 3: FMU {:.3} s, in-process {:.3} s, overhead {:+.2} %",
+        best[0],
+        best[1],
+        100.0 * (best[0] / best[1] - 1.0)
+    );
     if let (Some(a), Some(b)) = (&last[0], &last[1]) {
-        println!("max |T_gas difference| between the paths: {:e} K", max_diff(&a.t_gas, &b.t_gas));
+        println!(
+            "max |T_gas difference| between the paths: {:e} K",
+            max_diff(&a.t_gas, &b.t_gas)
+        );
     }
     Ok(())
 }
 
 fn max_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
 }
 
 /// Relative L2 difference of a field.
@@ -91,8 +105,16 @@ pub fn coupling_study(scene: &str, t_end: f64) -> Result<(), String> {
     let r = run_scene(&reference, &o).map_err(|e| e.to_string())?;
     let rf = r.last.ok_or("reference run recorded nothing")?;
     println!("coupling study on `{}` to t = {t_end} s; reference: iterative, h = dt_fluid = {dt} s, tol 1e-10 ({:.2} s)", s.name, r.wall_seconds);
-    println!("{:<26} {:>10} {:>12} {:>12} {:>9} {:>8}", "scheme", "h [s]", "err T_gas", "err eps", "time [s]", "iters");
-    for scheme in ["jacobi", "gauss_seidel_dem_first", "gauss_seidel_gas_first", "iterative"] {
+    println!(
+        "{:<26} {:>10} {:>12} {:>12} {:>9} {:>8}",
+        "scheme", "h [s]", "err T_gas", "err eps", "time [s]", "iters"
+    );
+    for scheme in [
+        "jacobi",
+        "gauss_seidel_dem_first",
+        "gauss_seidel_gas_first",
+        "iterative",
+    ] {
         for m in [1usize, 2, 4, 8] {
             let h = dt * m as f64;
             s.coupling.tolerance = 1e-6;

@@ -148,12 +148,15 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
     };
     if !file.is_file() {
         let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
-        std::fs::create_dir_all(&dir).map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
         // Write then rename, so a concurrent reader never sees half a bed.
         let tmp = dir.join(format!("{}.{}.tmp", file.display(), std::process::id()));
         crate::dem::bed::save_bed(&tmp, &bed).map_err(|e| unit(e.to_string()))?;
-        std::fs::rename(&tmp, &file).map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
+        std::fs::rename(&tmp, &file)
+            .map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
     }
-    let bytes = std::fs::read(&file).map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
+    let bytes =
+        std::fs::read(&file).map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
     Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)])
 }

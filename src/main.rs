@@ -6,7 +6,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "hotbed", version, about = "CFD-DEM heat transfer in fluidised beds, as FMI 2.0 co-simulation units")]
+#[command(
+    name = "hotbed",
+    version,
+    about = "CFD-DEM heat transfer in fluidised beds, as FMI 2.0 co-simulation units"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

@@ -65,7 +65,12 @@ fn gas_density(scene: &Scene, t: f64) -> f64 {
 
 /// Scene A: the packed bed's particle temperature profile against Schumann and a fine 1-D solve.
 pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
-    let Bed::CubicLattice { count, spacing, origin } = &scene.particles.bed else {
+    let Bed::CubicLattice {
+        count,
+        spacing,
+        origin,
+    } = &scene.particles.bed
+    else {
         return None;
     };
     let (t_in, u_sup) = inflow(scene)?;
@@ -285,7 +290,10 @@ pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
         .filter(|f| f.porosity.len() == grid.cells())
         .collect();
     if !frames.is_empty() {
-        let por: Vec<(f64, &[f64])> = frames.iter().map(|f| (f.t, f.porosity.as_slice())).collect();
+        let por: Vec<(f64, &[f64])> = frames
+            .iter()
+            .map(|f| (f.t, f.porosity.as_slice()))
+            .collect();
         plot::multi_snapshot_png(
             &out.join("porosity_snapshots.png"),
             &grid,
@@ -309,7 +317,10 @@ pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
         }
     }
     if let (Some(d), Some(tm)) = (column(rec, "bubble.diameter"), column(rec, "bubble.T_mean")) {
-        let d: Vec<(f64, f64)> = d.filter(|p| p.1.is_finite()).map(|(t, v)| (t, v * 100.0)).collect();
+        let d: Vec<(f64, f64)> = d
+            .filter(|p| p.1.is_finite())
+            .map(|(t, v)| (t, v * 100.0))
+            .collect();
         let tm: Vec<(f64, f64)> = tm.filter(|p| p.1.is_finite()).collect();
         if !d.is_empty() {
             plot::line_plot_png(
@@ -330,8 +341,14 @@ pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
             .map_err(e)?;
         }
     }
-    if let (Bed::CubicLattice { count, spacing, origin }, Some((t_in, _))) =
-        (&scene.particles.bed, inflow(scene))
+    if let (
+        Bed::CubicLattice {
+            count,
+            spacing,
+            origin,
+        },
+        Some((t_in, _)),
+    ) = (&scene.particles.bed, inflow(scene))
     {
         let dz = grid.dx()[2];
         let z_bed = origin[2] + count[2] as f64 * spacing;

@@ -322,14 +322,11 @@ impl Probe {
             }
         }
         let find = |name: &str| {
-            sys.units
-                .iter()
-                .enumerate()
-                .find_map(|(ui, u)| {
-                    let b = real_blocks(u.description()).get(name)?.clone();
-                    (b.causality == modeldescription::Causality::Output)
-                        .then(|| (ui, block_vrs(u.as_ref(), name).unwrap_or_default()))
-                })
+            sys.units.iter().enumerate().find_map(|(ui, u)| {
+                let b = real_blocks(u.description()).get(name)?.clone();
+                (b.causality == modeldescription::Causality::Output)
+                    .then(|| (ui, block_vrs(u.as_ref(), name).unwrap_or_default()))
+            })
         };
         Ok(Probe {
             grid,
@@ -349,7 +346,9 @@ impl Probe {
         match what {
             Some((u, vrs)) => {
                 let mut v = vec![0.0; vrs.len()];
-                sys.units[*u].get_real(vrs, &mut v).map_err(MasterError::from)?;
+                sys.units[*u]
+                    .get_real(vrs, &mut v)
+                    .map_err(MasterError::from)?;
                 Ok(v)
             }
             None => Ok(Vec::new()),
@@ -376,11 +375,17 @@ impl Probe {
         let mut values = Vec::with_capacity(self.scalars.len() + 8);
         for (u, _, vr) in &self.scalars {
             let mut v = [0.0];
-            sys.units[*u].get_real(&[*vr], &mut v).map_err(MasterError::from)?;
+            sys.units[*u]
+                .get_real(&[*vr], &mut v)
+                .map_err(MasterError::from)?;
             values.push(v[0]);
         }
         let f = self.frame(sys, t)?;
-        values.extend(crate::report::bubble_values(&self.grid, &f.porosity, &f.t_gas));
+        values.extend(crate::report::bubble_values(
+            &self.grid,
+            &f.porosity,
+            &f.t_gas,
+        ));
         Ok(Row { t, values })
     }
 }

@@ -630,7 +630,8 @@ impl Scene {
                     _ => (0, 1),
                 };
                 for (key, span, axis) in [("span_a", noz.span_a, ta), ("span_b", noz.span_b, tb)] {
-                    if !(span[0] >= 0.0 && span[1] > span[0] && span[1] <= ls[axis] * (1.0 + 1e-12)) {
+                    if !(span[0] >= 0.0 && span[1] > span[0] && span[1] <= ls[axis] * (1.0 + 1e-12))
+                    {
                         return bad(
                             &format!("gas.nozzles[{n}].{key}"),
                             format!("[{}, {}]", span[0], span[1]),
@@ -639,8 +640,7 @@ impl Scene {
                     }
                 }
             }
-            if !faces.contains(&noz.face.as_str())
-            {
+            if !faces.contains(&noz.face.as_str()) {
                 return bad(
                     &format!("gas.nozzles[{n}].face"),
                     format!("\"{}\"", noz.face),

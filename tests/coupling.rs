@@ -16,7 +16,9 @@ fn opts(scheme: &str, in_process: bool) -> RunOptions {
         quiet: true,
         no_output: true,
         t_end: Some(1e-3),
-        out_dir: Some(std::env::temp_dir().join(format!("hotbed-coupling-{}-{scheme}", std::process::id()))),
+        out_dir: Some(
+            std::env::temp_dir().join(format!("hotbed-coupling-{}-{scheme}", std::process::id())),
+        ),
         ..Default::default()
     }
 }
@@ -24,20 +26,32 @@ fn opts(scheme: &str, in_process: bool) -> RunOptions {
 #[test]
 fn every_scheme_runs_and_stays_physical() {
     let scene = common::tiny();
-    for scheme in ["jacobi", "gauss_seidel_dem_first", "gauss_seidel_gas_first", "iterative"] {
-        let rec = run_scene(&scene, &opts(scheme, true)).unwrap_or_else(|e| panic!("{scheme}: {e}"));
+    for scheme in [
+        "jacobi",
+        "gauss_seidel_dem_first",
+        "gauss_seidel_gas_first",
+        "iterative",
+    ] {
+        let rec =
+            run_scene(&scene, &opts(scheme, true)).unwrap_or_else(|e| panic!("{scheme}: {e}"));
         let last = rec.last.unwrap();
         assert_eq!(rec.steps, 40, "{scheme}");
         // The hot jet can only warm the gas, never above the jet or below the bed temperature.
         for t in &last.t_gas {
-            assert!(*t >= 300.0 - 1e-6 && *t <= 700.0 + 1e-6, "{scheme}: T_gas = {t}");
+            assert!(
+                *t >= 300.0 - 1e-6 && *t <= 700.0 + 1e-6,
+                "{scheme}: T_gas = {t}"
+            );
         }
         for e in &last.porosity {
             assert!(*e > 0.2 && *e <= 1.0, "{scheme}: porosity = {e}");
         }
         if scheme == "iterative" {
             let mean = rec.coupling_iterations.iter().sum::<usize>() as f64 / rec.steps as f64;
-            assert!(mean >= 2.0, "the iterative scheme must iterate at least once more");
+            assert!(
+                mean >= 2.0,
+                "the iterative scheme must iterate at least once more"
+            );
         }
     }
 }
@@ -45,8 +59,14 @@ fn every_scheme_runs_and_stays_physical() {
 #[test]
 fn fmu_path_equals_in_process_path() {
     let scene = common::tiny();
-    let a = run_scene(&scene, &opts("gauss_seidel_dem_first", false)).unwrap().last.unwrap();
-    let b = run_scene(&scene, &opts("gauss_seidel_dem_first", true)).unwrap().last.unwrap();
+    let a = run_scene(&scene, &opts("gauss_seidel_dem_first", false))
+        .unwrap()
+        .last
+        .unwrap();
+    let b = run_scene(&scene, &opts("gauss_seidel_dem_first", true))
+        .unwrap()
+        .last
+        .unwrap();
     // The same Rust code on both sides of the C boundary: identical bits.
     assert_eq!(a.t_gas, b.t_gas);
     assert_eq!(a.porosity, b.porosity);
@@ -137,11 +157,21 @@ fn a_failing_unit_stops_the_run_cleanly_and_it_resumes() {
     let out = dir.path().join("failing");
     let mut units = make_units(&scene, &out, true).unwrap();
     let gas = units.remove(0);
-    units.insert(0, Box::new(Failing { inner: gas, steps: 0, fail_at: 30 }));
+    units.insert(
+        0,
+        Box::new(Failing {
+            inner: gas,
+            steps: 0,
+            fail_at: 30,
+        }),
+    );
     let err = run_units(&scene, units, &out, &o).unwrap_err();
     let msg = err.to_string();
     assert!(matches!(err, RunError::Stopped { .. }), "{msg}");
-    assert!(msg.contains("gas") && msg.contains("injected failure"), "{msg}");
+    assert!(
+        msg.contains("gas") && msg.contains("injected failure"),
+        "{msg}"
+    );
     assert!(out.join("series.csv").is_file() && out.join("summary.json").is_file());
     for f in ["gas.state", "dem.state", "time.txt"] {
         assert!(out.join("resume").join(f).is_file(), "resume/{f}");

@@ -62,12 +62,22 @@ fn fmpy_gauss_seidel_example_matches_the_rust_master() {
     let script = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/fmpy_gauss_seidel.py");
     let out = Command::new(py)
         .args([script, gas.to_str().unwrap(), dem.to_str().unwrap()])
-        .args(["--t-end", &t_end.to_string(), "--out", json.to_str().unwrap()])
+        .args([
+            "--t-end",
+            &t_end.to_string(),
+            "--out",
+            json.to_str().unwrap(),
+        ])
         .env("RAYON_NUM_THREADS", "2")
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     // The Rust master, same FMUs, same scheme (DEM first).
     std::env::set_var("RAYON_NUM_THREADS", "2");
     let units = hotbed::run::open_fmus(&[("gas", gas.clone()), ("dem", dem.clone())]).unwrap();
@@ -81,11 +91,19 @@ fn fmpy_gauss_seidel_example_matches_the_rust_master() {
     let rec = run_units(&common::tiny(), units, dir.path(), &opts).unwrap();
     let last = rec.last.unwrap();
     for (name, rust) in [("T_gas", &last.t_gas), ("porosity", &last.porosity)] {
-        let py: Vec<f64> = v[name].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let py: Vec<f64> = v[name]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         assert_eq!(py.len(), rust.len());
         // Same binaries, same inputs, same order of calls: equal to round-off (here exactly).
         for (c, (a, b)) in py.iter().zip(rust.iter()).enumerate() {
-            assert!((a - b).abs() <= 1e-12 * b.abs().max(1.0), "{name}[{c}]: fmpy {a} vs Rust {b}");
+            assert!(
+                (a - b).abs() <= 1e-12 * b.abs().max(1.0),
+                "{name}[{c}]: fmpy {a} vs Rust {b}"
+            );
         }
     }
 }

@@ -47,7 +47,8 @@ fn guid_mismatch_returns_null_and_logs() {
     let guid = CString::new("{00000000-0000-0000-0000-000000000000}").unwrap();
     let uri = CString::new(fmu.resource_uri()).unwrap();
     let book = Box::new(hotbed::master::fmu::LogBook::default());
-    let cb = hotbed::master::fmu::callbacks(&book);
+    let env = hotbed::master::fmu::LogEnv::new(&book);
+    let cb = hotbed::master::fmu::callbacks(&env);
     let c = unsafe {
         (fmu.api.fmi2Instantiate)(
             name.as_ptr(),
@@ -79,7 +80,10 @@ fn misuse_is_refused_with_a_logged_reason() {
     let n = gas.description().real_vrs().len() as u32;
     let mut v = [0.0];
     let e = gas.get_real(&[n + 7], &mut v).unwrap_err().to_string();
-    assert!(e.contains("fmi2Error") && e.contains(&(n + 7).to_string()), "{e}");
+    assert!(
+        e.contains("fmi2Error") && e.contains(&(n + 7).to_string()),
+        "{e}"
+    );
     // A step that is not a whole number of fluid steps.
     let e = gas.do_step(0.0, 3.3e-5).unwrap_err().to_string();
     assert!(e.contains("fmi2Error"), "{e}");
@@ -110,7 +114,10 @@ fn bad_input_names_field_and_cell_and_leaves_the_state() {
     assert!(e.contains("porosity") && e.contains('5'), "{e}");
     let mut after = vec![0.0; t_vrs.len()];
     gas.get_real(&t_vrs, &mut after).unwrap();
-    assert_eq!(before, after, "a refused step must leave the state as it was");
+    assert_eq!(
+        before, after,
+        "a refused step must leave the state as it was"
+    );
     // The master resumes from the saved state with good inputs.
     gas.restore(&saved).unwrap();
     gas.set_real(&por[5..6], &[1.0]).unwrap();
@@ -129,7 +136,15 @@ fn bad_input_names_field_and_cell_and_leaves_the_state() {
 fn steps(gas: &mut FmuUnit, dem: &mut FmuUnit, t: f64, n: usize) -> (Vec<f64>, Vec<f64>) {
     let h = 2.5e-5;
     let names_g2d = ["u_gas_x", "u_gas_y", "u_gas_z", "p_gas", "T_gas", "rho_gas"];
-    let names_d2g = ["porosity", "beta", "alpha_x", "alpha_y", "alpha_z", "heat_source", "heat_coeff"];
+    let names_d2g = [
+        "porosity",
+        "beta",
+        "alpha_x",
+        "alpha_y",
+        "alpha_z",
+        "heat_source",
+        "heat_coeff",
+    ];
     for k in 0..n {
         let tk = t + k as f64 * h;
         for name in names_g2d {
@@ -188,6 +203,9 @@ fn state_round_trips_are_bit_identical() {
     bad[mid] ^= 0x55;
     let e = gas.deserialize(&bad).unwrap_err().to_string();
     assert!(e.contains("fmi2Error"), "{e}");
-    let e = gas.deserialize(&bg[..bg.len() / 3]).unwrap_err().to_string();
+    let e = gas
+        .deserialize(&bg[..bg.len() / 3])
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("fmi2Error"), "{e}");
 }

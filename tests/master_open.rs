@@ -15,7 +15,10 @@ fn zip_with(path: &std::path::Path, f: impl FnOnce(&mut zip::ZipWriter<std::fs::
 fn rejects_parent_and_absolute_paths_and_links() {
     let dir = tempfile::tempdir().unwrap();
     let opts = zip::write::SimpleFileOptions::default();
-    for (n, bad) in ["../evil.txt", "/etc/evil", "a/../../evil"].iter().enumerate() {
+    for (n, bad) in ["../evil.txt", "/etc/evil", "a/../../evil"]
+        .iter()
+        .enumerate()
+    {
         let p = dir.path().join(format!("bad{n}.fmu"));
         zip_with(&p, |z| {
             z.start_file(*bad, opts).unwrap();
@@ -47,7 +50,10 @@ fn missing_and_corrupt_fmus_are_named() {
     let empty = dir.path().join("empty.fmu");
     write_fmu(&empty, &[("resources/x".into(), b"1".to_vec())]).unwrap();
     let e = Fmu::open(&empty).err().unwrap().to_string();
-    assert!(e.contains("empty.fmu") && e.contains("modelDescription.xml"), "{e}");
+    assert!(
+        e.contains("empty.fmu") && e.contains("modelDescription.xml"),
+        "{e}"
+    );
 }
 
 const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
@@ -63,25 +69,38 @@ const MD: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
 #[test]
 fn missing_symbol_is_named() {
     // Any shared library that is not an FMU: the C library's maths part.
-    let libm = ["/lib/x86_64-linux-gnu/libm.so.6", "/usr/lib/x86_64-linux-gnu/libm.so.6"]
-        .into_iter()
-        .find(|p| std::path::Path::new(p).exists())
-        .expect("libm.so.6 is on every glibc system");
+    let libm = [
+        "/lib/x86_64-linux-gnu/libm.so.6",
+        "/usr/lib/x86_64-linux-gnu/libm.so.6",
+    ]
+    .into_iter()
+    .find(|p| std::path::Path::new(p).exists())
+    .expect("libm.so.6 is on every glibc system");
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("nosyms.fmu");
     write_fmu(
         &p,
         &[
             ("modelDescription.xml".into(), MD.as_bytes().to_vec()),
-            ("binaries/linux64/notanfmu.so".into(), std::fs::read(libm).unwrap()),
+            (
+                "binaries/linux64/notanfmu.so".into(),
+                std::fs::read(libm).unwrap(),
+            ),
         ],
     )
     .unwrap();
     let e = Fmu::open(&p).err().unwrap().to_string();
-    assert!(e.contains("nosyms.fmu") && e.contains("fmi2GetTypesPlatform"), "{e}");
+    assert!(
+        e.contains("nosyms.fmu") && e.contains("fmi2GetTypesPlatform"),
+        "{e}"
+    );
     // And a model description naming a library that is not there.
     let p2 = dir.path().join("nolib.fmu");
-    write_fmu(&p2, &[("modelDescription.xml".into(), MD.as_bytes().to_vec())]).unwrap();
+    write_fmu(
+        &p2,
+        &[("modelDescription.xml".into(), MD.as_bytes().to_vec())],
+    )
+    .unwrap();
     let e = Fmu::open(&p2).err().unwrap().to_string();
     assert!(e.contains("nolib.fmu") && e.contains("notanfmu.so"), "{e}");
 }

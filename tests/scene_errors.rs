@@ -4,7 +4,10 @@ use hotbed::presets;
 use hotbed::scene::Scene;
 
 fn default_with(from: &str, to: &str) -> String {
-    assert!(presets::DEFAULT.contains(from), "fixture: `{from}` not in the default scene");
+    assert!(
+        presets::DEFAULT.contains(from),
+        "fixture: `{from}` not in the default scene"
+    );
     presets::DEFAULT.replacen(from, to, 1)
 }
 
@@ -16,7 +19,13 @@ fn err(text: &str) -> String {
 
 #[test]
 fn presets_parse_and_validate() {
-    for name in ["default", "scene_a", "scene_b", "scene_b_d1_t900_f11.7", "scene_b_d3_t300"] {
+    for name in [
+        "default",
+        "scene_a",
+        "scene_b",
+        "scene_b_d1_t900_f11.7",
+        "scene_b_d3_t300",
+    ] {
         let s = presets::load(name).unwrap_or_else(|e| panic!("{name}: {e}"));
         // Round trip through TOML (what an FMU carries in its resources).
         let again = Scene::from_toml(&s.to_toml(), "round trip").expect("round trip");
@@ -37,13 +46,19 @@ fn wrong_key_is_named() {
 #[test]
 fn wrong_unit_is_named() {
     let e = err(&default_with("diameter = \"2 mm\"", "diameter = \"2 kg\""));
-    assert!(e.contains("my_scene.toml") && e.contains("2 kg") && e.contains("length"), "{e}");
+    assert!(
+        e.contains("my_scene.toml") && e.contains("2 kg") && e.contains("length"),
+        "{e}"
+    );
 }
 
 #[test]
 fn negative_diameter_is_named() {
     let e = err(&default_with("diameter = \"2 mm\"", "diameter = \"-2 mm\""));
-    assert!(e.contains("particles.diameter") && e.contains("-0.002"), "{e}");
+    assert!(
+        e.contains("particles.diameter") && e.contains("-0.002"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -57,14 +72,26 @@ fn grid_that_does_not_fit_the_box() {
 
 #[test]
 fn nozzle_outside_its_face() {
-    let e = err(&default_with("span_a = [0.021, 0.035]", "span_a = [0.05, 0.09]"));
-    assert!(e.contains("gas.nozzles[0].span_a") && e.contains("0.09"), "{e}");
+    let e = err(&default_with(
+        "span_a = [0.021, 0.035]",
+        "span_a = [0.05, 0.09]",
+    ));
+    assert!(
+        e.contains("gas.nozzles[0].span_a") && e.contains("0.09"),
+        "{e}"
+    );
 }
 
 #[test]
 fn macro_step_must_be_a_multiple() {
-    let e = err(&default_with("macro_step = \"2.5e-5 s\"", "macro_step = \"3e-5 s\""));
-    assert!(e.contains("coupling.macro_step") && e.contains("0.00003"), "{e}");
+    let e = err(&default_with(
+        "macro_step = \"2.5e-5 s\"",
+        "macro_step = \"3e-5 s\"",
+    ));
+    assert!(
+        e.contains("coupling.macro_step") && e.contains("0.00003"),
+        "{e}"
+    );
 }
 
 #[test]

@@ -1,10 +1,12 @@
 //! Cundall-Strack linear spring-dashpot with a tangential spring and Coulomb sliding
 //! (seed Section 3.2, MODEL.md section 3).
 //!
-//!     F_n = k_n delta + eta_n v_n            (v_n = approach speed), clipped at 0 if `clip`
-//!     eta_n = 2 gamma(e_n) sqrt(m_eff k_n),  gamma(e) = -ln e / sqrt(pi^2 + ln^2 e)
-//!     F_t = -k_t xi - eta_t v_t,  eta_t = 2 gamma(beta_0) sqrt(2/7 m_eff k_t)
-//!     |F_t| <= mu_f F_n; when sliding F_t = -mu_f F_n t and the spring is reset to xi = -F_t / k_t.
+//! ```text
+//! F_n = k_n delta + eta_n v_n            (v_n = approach speed), clipped at 0 if `clip`
+//! eta_n = 2 gamma(e_n) sqrt(m_eff k_n),  gamma(e) = -ln e / sqrt(pi^2 + ln^2 e)
+//! F_t = -k_t xi - eta_t v_t,  eta_t = 2 gamma(beta_0) sqrt(2/7 m_eff k_t)
+//! |F_t| <= mu_f F_n; when sliding F_t = -mu_f F_n t and the spring is reset to xi = -F_t / k_t.
+//! ```
 //!
 //! The tangential damping uses the tangential effective mass 2/7 m_eff of two solid spheres, the
 //! mass for which the seed's k_t makes the tangential period equal to the normal contact time, so

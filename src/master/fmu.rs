@@ -271,10 +271,26 @@ extern "C" {
     );
 }
 
+/// The component environment handed to the C logger: the Rust sink and the instance's log book.
+#[repr(C)]
+pub struct LogEnv {
+    sink: unsafe extern "C" fn(*const LogBook, *const c_char, i32, *const c_char, *const c_char),
+    book: *const LogBook,
+}
+
+impl LogEnv {
+    /// An environment forwarding to `book` (which must outlive it).
+    pub fn new(book: &LogBook) -> LogEnv {
+        LogEnv {
+            sink: master_log,
+            book,
+        }
+    }
+}
+
 /// Called by the C logger with the formatted message: forward to `log` and keep it.
-#[no_mangle]
-extern "C" fn hotbed_master_log(
-    env: *mut std::ffi::c_void,
+unsafe extern "C" fn master_log(
+    book: *const LogBook,
     instance: *const c_char,
     status: i32,
     category: *const c_char,
@@ -295,9 +311,9 @@ extern "C" fn hotbed_master_log(
             1 => log::warn!("[{instance}] {category}: {message}"),
             _ => log::error!("[{instance}] {category}: {message}"),
         }
-        if !env.is_null() {
-            // SAFETY: env is the LogBook we passed to fmi2Instantiate, alive as long as the instance.
-            let book = unsafe { &*(env as *const LogBook) };
+        if !book.is_null() {
+            // SAFETY: book is the LogBook of a live instance (LogEnv::new's contract).
+            let book = unsafe { &*book };
             book.lines
                 .lock()
                 .unwrap_or_else(|e| e.into_inner())
@@ -308,13 +324,13 @@ extern "C" fn hotbed_master_log(
 
 /// The master's callbacks: the logger forwards to Rust logging and keeps messages in `book`
 /// (which must outlive every instance made with them).
-pub fn callbacks(book: &LogBook) -> fmi2CallbackFunctions {
+pub fn callbacks(env: &LogEnv) -> fmi2CallbackFunctions {
     fmi2CallbackFunctions {
         logger: Some(hotbed_fmi2_logger),
         allocateMemory: Some(calloc_cb),
         freeMemory: Some(free_cb),
         stepFinished: None,
-        componentEnvironment: book as *const LogBook as *mut std::ffi::c_void,
+        componentEnvironment: env as *const LogEnv as *mut std::ffi::c_void,
     }
 }
 
@@ -324,6 +340,7 @@ pub struct FmuInstance {
     pub name: String,
     comp: fmi2Component,
     book: Box<LogBook>,
+    _env: Box<LogEnv>,
     /// Keeps the callback struct alive (some FMUs keep the pointer).
     _callbacks: Box<fmi2CallbackFunctions>,
     _strings: Vec<CString>,
@@ -340,7 +357,8 @@ impl FmuInstance {
             instance: name.to_string(),
             lines: Mutex::new(Vec::new()),
         });
-        let callbacks = Box::new(callbacks(&book));
+        let env = Box::new(LogEnv::new(&book));
+        let callbacks = Box::new(callbacks(&env));
         let cname = CString::new(name).unwrap_or_default();
         let guid = CString::new(fmu.description.guid.clone()).unwrap_or_default();
         let uri = CString::new(fmu.resource_uri()).unwrap_or_default();
@@ -369,6 +387,7 @@ impl FmuInstance {
             name: name.to_string(),
             comp,
             book,
+            _env: env,
             _callbacks: callbacks,
             _strings: vec![cname, guid, uri],
         })

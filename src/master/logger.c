@@ -1,12 +1,25 @@
 /* The master's fmi2CallbackLogger. It is C because the callback is C-variadic (printf-style),
  * which stable Rust cannot define: format here with vsnprintf, then hand the finished text to
- * Rust (hotbed_master_log, in src/master/callbacks.rs). */
+ * the Rust sink that the component environment carries (struct hotbed_env, LogEnv in
+ * src/master/fmu.rs). No global state and no exported Rust symbol. */
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 
-extern void hotbed_master_log(void *env, const char *instance, int status, const char *category,
-                              const char *message);
+typedef void (*hotbed_sink)(const void *book, const char *instance, int status,
+                            const char *category, const char *message);
+struct hotbed_env {
+    hotbed_sink sink;
+    const void *book;
+};
+
+static void hotbed_master_log(void *env, const char *instance, int status, const char *category,
+                              const char *message) {
+    struct hotbed_env *e = env;
+    if (e != NULL && e->sink != NULL) {
+        e->sink(e->book, instance, status, category, message);
+    }
+}
 
 void hotbed_fmi2_logger(void *env, const char *instance, int status, const char *category,
                         const char *message, ...) {
