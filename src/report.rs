@@ -2,7 +2,7 @@
 //! Schumann solution and a fine 1-D solve; Scene B bubble size, rise, decay fit, h_b and
 //! Davidson-Harrison) and the PNG plots.
 
-use crate::analysis::bubble::{bubble_mean_temperature, detect_bubble, BubbleOptions};
+use crate::analysis::bubble::{bubble_mean_temperature, detect_bubble, BubbleOptions, Select};
 use crate::analysis::fit::{bubble_h, fit_decay, DecayMethod, DecaySeries};
 use crate::analysis::schumann::{gunn_h, PackedBed, VelocityReading};
 use crate::analysis::{davidson, packed_bed_1d};
@@ -26,13 +26,23 @@ pub const BUBBLE_COLUMNS: [&str; 5] = [
 ];
 
 /// Bubble detection (porosity > 0.75) on one frame: found, d_b \[m\], centre x, z \[m\], mean gas T \[K\].
-pub fn bubble_values(grid: &Grid, porosity: &[f64], t_gas: &[f64]) -> [f64; 5] {
+///
+/// The bubble is the connected region nearest to `nozzle` (x, z) \[m\]; a region that reaches the
+/// top of the domain is the freeboard (the bubble has erupted) and counts as no bubble.
+pub fn bubble_values(grid: &Grid, porosity: &[f64], t_gas: &[f64], nozzle: [f64; 2]) -> [f64; 5] {
     let none = [0.0, f64::NAN, f64::NAN, f64::NAN, f64::NAN];
     if porosity.len() != grid.cells() || t_gas.len() != grid.cells() {
         return none;
     }
-    match detect_bubble(grid, porosity, &BubbleOptions::default()) {
-        Ok(Some(b)) => {
+    let opts = BubbleOptions {
+        select: Select::NearestTo {
+            x: nozzle[0],
+            z: nozzle[1],
+        },
+        ..BubbleOptions::default()
+    };
+    match detect_bubble(grid, porosity, &opts) {
+        Ok(Some(b)) if b.columns.iter().all(|&(_, k)| k + 1 < grid.n[2]) => {
             let tm = bubble_mean_temperature(grid, &b, t_gas, None).unwrap_or(f64::NAN);
             [1.0, b.diameter, b.centre[0], b.centre[1], tm]
         }
@@ -410,4 +420,12 @@ pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// Where bubbles start: the centre of the first nozzle's exit (x, z) \[m\], else the bottom centre.
+pub fn nozzle_exit(scene: &Scene) -> [f64; 2] {
+    match scene.gas.nozzles.first() {
+        Some(n) if n.face == "z_min" => [0.5 * (n.span_a[0] + n.span_a[1]), 0.0],
+        _ => [0.5 * scene.domain.lx, 0.0],
+    }
 }

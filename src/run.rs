@@ -217,7 +217,7 @@ pub fn run_units(
         n_first = (t0 / h).round() as usize;
     }
     let mut rec = Record::default();
-    let mut probe = Probe::new(&sys, grid)?;
+    let mut probe = Probe::new(&sys, grid, crate::report::nozzle_exit(&scene))?;
     rec.columns = probe.columns();
     let bar = if opts.quiet {
         indicatif::ProgressBar::hidden()
@@ -304,6 +304,7 @@ pub fn run_units(
 /// Reads the scalars and fields the run records.
 struct Probe {
     grid: Grid,
+    nozzle: [f64; 2],
     scalars: Vec<(usize, String, u32)>,
     porosity: Option<(usize, Vec<u32>)>,
     t_gas: Option<(usize, Vec<u32>)>,
@@ -312,7 +313,7 @@ struct Probe {
 }
 
 impl Probe {
-    fn new(sys: &System, grid: Grid) -> Result<Probe, RunError> {
+    fn new(sys: &System, grid: Grid, nozzle: [f64; 2]) -> Result<Probe, RunError> {
         let mut scalars = Vec::new();
         for (ui, u) in sys.units.iter().enumerate() {
             for (name, b) in real_blocks(u.description()) {
@@ -330,6 +331,7 @@ impl Probe {
         };
         Ok(Probe {
             grid,
+            nozzle,
             scalars,
             porosity: find("porosity"),
             t_gas: find("T_gas"),
@@ -385,6 +387,7 @@ impl Probe {
             &self.grid,
             &f.porosity,
             &f.t_gas,
+            self.nozzle,
         ));
         Ok(Row { t, values })
     }

@@ -310,8 +310,8 @@ pub struct Particles {
     /// Verlet skin as a fraction of d.
     #[serde(default = "skin_default")]
     pub skin: f64,
-    /// Width of the smoothed delta kernel used to map particles to the grid and back,
-    /// as a multiple of the largest cell size (1 = a cell-sized hat).
+    /// Width of the smoothed delta kernel used to map particles to the grid and back: the
+    /// half-width of the hat along each axis in cells of that axis (1 = trilinear weights).
     #[serde(default = "kernel_default")]
     pub kernel_width: f64,
     /// Fixed particles: no motion, no contacts (the packed-bed scene).

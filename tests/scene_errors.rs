@@ -63,21 +63,21 @@ fn negative_diameter_is_named() {
 
 #[test]
 fn grid_that_does_not_fit_the_box() {
-    // 200 cells over 0.14 m are 0.7 mm, smaller than a 2 mm particle.
-    let e = err(&default_with("cells = [8, 2, 20]", "cells = [8, 2, 200]"));
-    assert!(e.contains("domain.cells[2]") && e.contains("200"), "{e}");
-    let e = err(&default_with("cells = [8, 2, 20]", "cells = [8, 0, 20]"));
+    // 300 cells over 0.21 m are 0.7 mm, smaller than a 2 mm particle.
+    let e = err(&default_with("cells = [15, 2, 30]", "cells = [15, 2, 300]"));
+    assert!(e.contains("domain.cells[2]") && e.contains("300"), "{e}");
+    let e = err(&default_with("cells = [15, 2, 30]", "cells = [15, 0, 30]"));
     assert!(e.contains("domain.cells[1]"), "{e}");
 }
 
 #[test]
 fn nozzle_outside_its_face() {
     let e = err(&default_with(
-        "span_a = [0.021, 0.035]",
-        "span_a = [0.05, 0.09]",
+        "span_a = [0.0455, 0.0595]",
+        "span_a = [0.05, 0.12]",
     ));
     assert!(
-        e.contains("gas.nozzles[0].span_a") && e.contains("0.09"),
+        e.contains("gas.nozzles[0].span_a") && e.contains("0.12"),
         "{e}"
     );
 }

@@ -1,9 +1,9 @@
 //! Particle <-> grid mapping with one smoothed delta kernel, used both ways (seed Section 3).
 //!
-//! **Kernel**: a product of 1-D hat (tent) functions of half-width
-//! h = `kernel_width` x (largest cell size) (scene doc: 1 = a cell-sized hat), sampled at the cell
-//! centres and normalised per axis so that the weights of a particle sum to 1 to round-off; with
-//! `kernel_width = 1` on a cubic grid these are exactly the trilinear (cloud-in-cell) weights.
+//! **Kernel**: a product of 1-D hat (tent) functions of half-width h_a = `kernel_width` x dx_a
+//! along each axis a (1 = a cell-sized hat), sampled at the cell centres and normalised per axis
+//! so that the weights of a particle sum to 1 to round-off; with `kernel_width = 1` these are
+//! exactly the trilinear (cloud-in-cell) weights, on any grid, also with anisotropic cells.
 //!
 //! **Walls**: the weight that falls on a cell centre outside the grid is reflected into its mirror
 //! cell (ghost -1 -> 0, -2 -> 1, n -> n-1, ...). That equals depositing a mirror image of every
@@ -60,11 +60,9 @@ fn mirror(mut c: i64, n: i64) -> usize {
 }
 
 impl Kernel {
-    /// `kernel_width` as in the scene: half-width in units of the largest cell size.
+    /// `kernel_width` as in the scene: half-width in cells along every axis.
     pub fn new(grid: Grid, kernel_width: f64) -> Result<Kernel, String> {
-        let dx = grid.dx();
-        let dmax = dx[0].max(dx[1]).max(dx[2]);
-        let half: [f64; 3] = std::array::from_fn(|a| kernel_width * dmax / dx[a]);
+        let half: [f64; 3] = [kernel_width; 3];
         for (a, h) in half.iter().enumerate() {
             if !(*h >= 0.5 && *h <= 3.5) {
                 return Err(format!(
