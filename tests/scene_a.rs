@@ -23,9 +23,13 @@ fn packed_bed_matches_schumann() {
     let summary = hotbed::report::summary(&scene, &rec);
     let pb = &summary["packed_bed"];
     println!("{}", serde_json::to_string_pretty(pb).unwrap());
-    // The mapped porosity of a primitive cubic array: 1 - pi d^3 / (6 s^3) = 0.4935.
+    // The mapped porosity of a primitive cubic array, 1 - pi d^3 / (6 s^3) = 0.49579 for
+    // d = 3.95 mm, s = 4.0 mm (the seed prints 0.4935). Particles sit at cell centres, so the
+    // kernel puts each one wholly in its cell: exact to round-off.
+    let (d, s) = (3.95e-3, 4.0e-3);
+    let exact = 1.0 - std::f64::consts::PI * d * d * d / (6.0 * s * s * s);
     let eps = pb["bed_porosity_mapped"].as_f64().unwrap();
-    assert!((eps - 0.4935).abs() < 1e-3, "bed porosity {eps}");
+    assert!((eps - exact).abs() < 1e-9, "bed porosity {eps} vs {exact}");
     for e in pb["errors_vs_schumann"].as_array().unwrap() {
         let t = e["t"].as_f64().unwrap();
         let rms = e["rms_error_theta_p"].as_f64().unwrap();
@@ -34,9 +38,46 @@ fn packed_bed_matches_schumann() {
         println!("t = {t}: rms {rms:.4}, max {max:.4}, fine 1-D rms {fine:.5}");
         // The fine 1-D solve (4000 cells, characteristics) is second order: near exact.
         assert!(fine < 5e-3, "fine 1-D solve at t = {t}: rms {fine}");
-        assert!(rms < TOL_RMS, "hotbed at t = {t}: rms {rms}");
+        // The thermal front is nearly a step (h a dz / (rho Cp U) = 72 transfer units per cell),
+        // so the error is the smearing of a step by the gas solver's TVD convection on 4 mm
+        // cells: a front spread over w cells gives an rms over the 50 bed layers of about
+        // 0.3 sqrt(w / 50). Asserting rms < 0.03 allows w < 0.5 cell; max < 0.25 allows
+        // the cells at the front itself to be off by a quarter of the step.
+        assert!(rms < 0.03, "hotbed at t = {t}: rms {rms}");
+        assert!(max < 0.25, "hotbed at t = {t}: max {max}");
+    }
+    // The front (theta_p = 1/2) sits where Schumann puts it, within one cell (4 mm).
+    let bed_len = 0.2;
+    for f in &rec.frames {
+        let theta: Vec<f64> = f.t_solid.iter().map(|t| t - 300.0).collect();
+        let k = theta.iter().position(|th| *th < 0.5).expect("a front inside the bed");
+        assert!(k > 0, "front at the inlet at t = {}", f.t);
+        let z_sim = 0.004 * (k as f64 - 0.5 + (theta[k - 1] - 0.5) / (theta[k - 1] - theta[k]));
+        let bed = hotbed::analysis::schumann::PackedBed {
+            eps,
+            u: 0.1,
+            reading: hotbed::analysis::schumann::VelocityReading::Superficial,
+            d,
+            rho: 1000.0,
+            cp: 4187.0,
+            rho_p: 8400.0,
+            cp_p: 385.0,
+            h: pb["h_gunn_W_m2K"].as_f64().unwrap(),
+        };
+        let z_ana = bisect(|z| bed.solid_theta(z, f.t) - 0.5, 0.0, bed_len);
+        println!("t = {}: front at {z_sim:.4} m, Schumann {z_ana:.4} m", f.t);
+        assert!((z_sim - z_ana).abs() < 0.004, "front at t = {}", f.t);
     }
 }
 
-/// See the comment at the assertion.
-const TOL_RMS: f64 = 1.0;
+fn bisect(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64) -> f64 {
+    for _ in 0..100 {
+        let m = 0.5 * (a + b);
+        if (f(a) > 0.0) == (f(m) > 0.0) {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    0.5 * (a + b)
+}
