@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod cosim;
 pub mod dem;
 pub mod export;
 pub mod gas;

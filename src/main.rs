@@ -50,6 +50,15 @@ enum Command {
         #[arg(long, default_value = "fmus")]
         out: PathBuf,
     },
+    /// Co-simulate any FMI 2.0 co-simulation FMUs described by a system file (see `hotbed::cosim`).
+    Cosim {
+        system: PathBuf,
+        #[arg(long, default_value = "out/cosim")]
+        out: PathBuf,
+        /// Override the system file's scheme.
+        #[arg(long)]
+        scheme: Option<String>,
+    },
     /// Print a preset scene as TOML (a starting point for your own).
     Scene { name: String },
     /// Benchmarks (they print figures; nothing is asserted).
@@ -150,6 +159,12 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
+        Command::Cosim {
+            system,
+            out,
+            scheme,
+        } => hotbed::cosim::run(&system, &out, scheme.as_deref())
+            .map(|p| println!("wrote {}", p.display())),
         Command::Scene { name } => hotbed::presets::load(&name)
             .map(|s| print!("{}", s.to_toml()))
             .map_err(|e| e.to_string()),

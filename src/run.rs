@@ -6,9 +6,10 @@
 //! logged message, and serialises the last good states into `resume/`.
 
 use crate::grid::Grid;
-use crate::master::coupling::{scheme_from_name, Connections, System};
+use crate::master::coupling::{Connections, System};
 use crate::master::fmu::Fmu;
 use crate::master::inprocess::InProcess;
+use crate::master::schemes::scheme_from_name;
 use crate::master::unit::{real_blocks, vr_of, CoSimUnit, FmuUnit};
 use crate::master::{FmuInstance, MasterError};
 use crate::scene::Scene;

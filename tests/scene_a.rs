@@ -50,7 +50,10 @@ fn packed_bed_matches_schumann() {
     let bed_len = 0.2;
     for f in &rec.frames {
         let theta: Vec<f64> = f.t_solid.iter().map(|t| t - 300.0).collect();
-        let k = theta.iter().position(|th| *th < 0.5).expect("a front inside the bed");
+        let k = theta
+            .iter()
+            .position(|th| *th < 0.5)
+            .expect("a front inside the bed");
         assert!(k > 0, "front at the inlet at t = {}", f.t);
         let z_sim = 0.004 * (k as f64 - 0.5 + (theta[k - 1] - 0.5) / (theta[k - 1] - theta[k]));
         let bed = hotbed::analysis::schumann::PackedBed {

@@ -5,10 +5,12 @@ pub mod archive;
 pub mod coupling;
 pub mod fmu;
 pub mod inprocess;
+pub mod schemes;
 pub mod unit;
 
-pub use coupling::{Connections, Scheme, StepReport, System};
+pub use coupling::{Connections, System};
 pub use fmu::{Fmu, FmuError, FmuInstance};
+pub use schemes::{Scheme, StepReport};
 pub use unit::{CoSimUnit, FmuUnit};
 
 #[derive(Debug, thiserror::Error)]

@@ -1,0 +1,143 @@
+//! Iterative (implicit) coupling with rollback through saved FMU states and constant or Aitken
+//! relaxation of the interface values.
+
+use super::{step, Scheme, StepReport, System};
+use crate::master::unit::SavedState;
+use crate::master::MasterError;
+
+/// Relaxation of the interface values in the iterative scheme.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Relaxation {
+    Constant(f64),
+    /// Aitken's dynamic relaxation, starting from (and bounded by) the given factor.
+    Aitken(f64),
+}
+
+/// Iterative (implicit) coupling: each macro step is repeated from saved states
+/// (fmi2GetFMUstate / SetFMUstate) until the interface values at `t + h` stop changing.
+pub struct Iterative {
+    pub relaxation: Relaxation,
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    /// Residual history of the last step (logged).
+    pub history: Vec<f64>,
+}
+
+impl Iterative {
+    pub fn new(relaxation: Relaxation, tolerance: f64, max_iterations: usize) -> Self {
+        Iterative {
+            relaxation,
+            tolerance,
+            max_iterations: max_iterations.max(1),
+            history: Vec::new(),
+        }
+    }
+}
+
+/// Scale of a link's values, so that fields in Pa and in 1 can share one residual.
+fn scale(v: &[f64]) -> f64 {
+    let rms = (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt();
+    if rms > 0.0 {
+        rms
+    } else {
+        1.0
+    }
+}
+
+impl Scheme for Iterative {
+    fn name(&self) -> String {
+        match self.relaxation {
+            Relaxation::Constant(w) => format!("iterative(constant {w})"),
+            Relaxation::Aitken(w) => format!("iterative(aitken {w})"),
+        }
+    }
+    fn advance(&mut self, sys: &mut System, t: f64, h: f64) -> Result<StepReport, MasterError> {
+        let n = sys.units.len();
+        let mut saved: Vec<SavedState> = Vec::with_capacity(n);
+        for u in sys.units.iter_mut() {
+            saved.push(u.save()?);
+        }
+        // x: the interface values held over the step; start from the current outputs.
+        sys.links.read(&mut sys.units, None)?;
+        let mut x: Vec<Vec<f64>> = sys.links.links.iter().map(|l| l.value.clone()).collect();
+        let scales: Vec<f64> = x.iter().map(|v| scale(v)).collect();
+        let mut r_prev: Option<Vec<Vec<f64>>> = None;
+        let mut omega = match self.relaxation {
+            Relaxation::Constant(w) | Relaxation::Aitken(w) => w,
+        };
+        self.history.clear();
+        let mut report = StepReport::default();
+        let result = (|| {
+            for k in 0..self.max_iterations {
+                if k > 0 {
+                    for (u, s) in sys.units.iter_mut().zip(&saved) {
+                        u.restore(s)?;
+                    }
+                }
+                for (l, xv) in sys.links.links.iter_mut().zip(&x) {
+                    l.value.copy_from_slice(xv);
+                }
+                let mut s = Vec::new();
+                sys.links.write(&mut sys.units, None, false, &mut s)?;
+                for u in 0..n {
+                    step(&mut sys.units, u, t, h)?;
+                }
+                // y: the outputs at t + h that these inputs produced.
+                let mut r: Vec<Vec<f64>> = Vec::with_capacity(x.len());
+                let mut norm2 = 0.0;
+                for (li, l) in sys.links.links.iter().enumerate() {
+                    let mut y = vec![0.0; l.value.len()];
+                    sys.units[l.from].get_real(&l.from_vrs, &mut y)?;
+                    let rv: Vec<f64> = y
+                        .iter()
+                        .zip(&x[li])
+                        .map(|(y, x)| (y - x) / scales[li])
+                        .collect();
+                    norm2 += rv.iter().map(|v| v * v).sum::<f64>() / rv.len().max(1) as f64;
+                    r.push(rv);
+                }
+                let res = (norm2 / x.len().max(1) as f64).sqrt();
+                self.history.push(res);
+                report = StepReport {
+                    iterations: k + 1,
+                    residual: res,
+                };
+                if res <= self.tolerance || k + 1 == self.max_iterations {
+                    break;
+                }
+                if let (Relaxation::Aitken(w0), Some(rp)) = (self.relaxation, &r_prev) {
+                    let (mut num, mut den) = (0.0, 0.0);
+                    for (a, b) in rp.iter().zip(&r) {
+                        for (p, c) in a.iter().zip(b) {
+                            num += p * (c - p);
+                            den += (c - p) * (c - p);
+                        }
+                    }
+                    if den > 0.0 {
+                        omega = (-omega * num / den).clamp(-w0.abs().max(1.0), 1.0);
+                        if omega.abs() < 1e-3 {
+                            omega = w0;
+                        }
+                    }
+                }
+                for ((xv, rv), sc) in x.iter_mut().zip(&r).zip(&scales) {
+                    for (xi, ri) in xv.iter_mut().zip(rv) {
+                        *xi += omega * ri * sc;
+                    }
+                }
+                r_prev = Some(r);
+            }
+            Ok::<(), MasterError>(())
+        })();
+        for (u, s) in sys.units.iter_mut().zip(saved) {
+            u.free_state(s);
+        }
+        result?;
+        log::debug!(
+            "t = {t:.6} s: {} iterations, residuals {:?}",
+            report.iterations,
+            self.history
+        );
+        Ok(report)
+    }
+}
