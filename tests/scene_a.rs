@@ -38,13 +38,14 @@ fn packed_bed_matches_schumann() {
         println!("t = {t}: rms {rms:.4}, max {max:.4}, fine 1-D rms {fine:.5}");
         // The fine 1-D solve (4000 cells, characteristics) is second order: near exact.
         assert!(fine < 5e-3, "fine 1-D solve at t = {t}: rms {fine}");
-        // The thermal front is nearly a step (h a dz / (rho Cp U) = 72 transfer units per cell),
-        // so the error is the smearing of a step by the gas solver's TVD convection on 4 mm
-        // cells: a front spread over w cells gives an rms over the 50 bed layers of about
-        // 0.3 sqrt(w / 50). Asserting rms < 0.03 allows w < 0.5 cell; max < 0.25 allows
-        // the cells at the front itself to be off by a quarter of the step.
+        // The same model solved finely (above) is within 2e-4 of Schumann, so what remains is
+        // hotbed's own discretisation: first-order splitting of the interphase exchange, whose
+        // size per step is h a dt / ((1-eps) rho_p Cp_p) = 0.009, and TVD convection at a
+        // Courant number u dt / dz = 0.1 on 4 mm cells. Both are errors of about 1 % of the
+        // temperature step; rms < 0.03 and max < 0.1 allow three times that (the front is
+        // steepest at early times, where the largest pointwise error sits).
         assert!(rms < 0.03, "hotbed at t = {t}: rms {rms}");
-        assert!(max < 0.25, "hotbed at t = {t}: max {max}");
+        assert!(max < 0.1, "hotbed at t = {t}: max {max}");
     }
     // The front (theta_p = 1/2) sits where Schumann puts it, within one cell (4 mm).
     let bed_len = 0.2;
