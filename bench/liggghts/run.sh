@@ -11,6 +11,7 @@
 #                      CLI offers it, else LIGGGHTS settles its own (in.settle);
 #                      liggghts: always in.settle;  hotbed: require the hotbed export
 #   SKIP_HOTBED [0]    1: LIGGGHTS only
+#   HOTBED [cargo run --release --quiet --]   e.g. HOTBED=target/release/hotbed
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -22,7 +23,7 @@ PROCS="${PROCS:-1 2}"
 WORK="${WORK:-$here/out}"
 BED_SOURCE="${BED_SOURCE:-auto}"
 SKIP_HOTBED="${SKIP_HOTBED:-0}"
-# Settling in.settle: 0.15 s damped + 0.05 s undamped at dt 1e-5.
+# Settling in.settle: 0.15 s damped (x N/50000) + 0.05 s undamped at dt 1e-5.
 SETTLE_STEPS="${SETTLE_STEPS:-15000}"
 RELAX_STEPS="${RELAX_STEPS:-5000}"
 
@@ -39,58 +40,82 @@ MPIRUN=(mpirun --oversubscribe --bind-to none)
 if [ "$(id -u)" = 0 ]; then MPIRUN+=(--allow-run-as-root); fi
 
 mkdir -p "$WORK"
-cp "$here/params.in" "$here/contact.in" "$here/in.settle" "$here/in.bench" "$WORK/"
+cp "$here/params.in" "$here/contact.in" "$here/in.settle" "$here/in.relax" "$here/in.bench" "$WORK/"
 cd "$WORK"
 
-hotbed() { (cd "$root" && cargo run --release --quiet -- "$@"); }
+# HOTBED: how to call the hotbed CLI (default: cargo run --release in the repository root).
+hotbed() {
+    if [ -n "${HOTBED:-}" ]; then $HOTBED "$@"; else (cd "$root" && cargo run --release --quiet -- "$@"); fi
+}
 
 hotbed_can() { # hotbed_can <flag>: does `hotbed bench dem --help` list this flag?
     [ "$SKIP_HOTBED" = 1 ] && return 1
     hotbed bench dem --help 2>/dev/null | grep -q -- "$1"
 }
 
-# The hotbed flag that writes the bench bed as a LIGGGHTS data file (src/dem/bench.rs
-# write_liggghts_data): the first `--...liggghts...` or `--write-bed` option `hotbed bench dem --help` lists.
-hotbed_bed_flag() {
-    [ "$SKIP_HOTBED" = 1 ] && return 1
-    hotbed bench dem --help 2>/dev/null | grep -o -E -- '--[a-z-]*(liggghts|write-bed)[a-z-]*' | head -n 1
-}
-
-# make_bed N: produce bed_N.data (2 atom types: 1 glass, 2 wall material).
+# make_bed N: print the bed file to time (2 atom types: 1 glass, 2 wall material). Preferred: the very
+# bed hotbed's bench times, exported by `hotbed bench dem --liggghts-data DIR` (DIR/bed_N.data);
+# otherwise one settled by LIGGGHTS (liggghts_bed_N.data). Existing files are reused.
 make_bed() {
-    local n=$1 bed="bed_$1.data" flag=""
-    [ -s "$bed" ] && return 0
-    if [ "$BED_SOURCE" != liggghts ]; then flag=$(hotbed_bed_flag || true); fi
-    if [ -n "$flag" ]; then
-        echo "# bed $n: written by hotbed bench dem $flag" >&2
-        hotbed bench dem --particles "$n" --threads 1 --steps 0 "$flag" "$WORK/$bed" >&2
-        [ -s "$bed" ] || die "hotbed bench dem $flag did not write $WORK/$bed"
-        # Walls use atom type 2 in contact.in; a one-type file gets a second (empty) type.
-        sed -i 's/^\([[:space:]]*\)1 atom types/\12 atom types/' "$bed"
+    local n=$1 bed="bed_$1.data" own="liggghts_bed_$1.data" cache="${TMPDIR:-/tmp}/hotbed_dem_bench_$1.dat"
+    if [ "$BED_SOURCE" != liggghts ] && { [ -s "$bed" ] || [ -s "$cache" ] || hotbed_can --liggghts-data; }; then
+        if [ ! -s "$bed" ] && [ -s "$cache" ]; then
+            # hotbed's bench caches its settled bed (src/dem/bed.rs text format, version 1: "hotbed-bed 1",
+            # "count N", "# id x y z vx vy vz wx wy wz diameter density temperature fixed"); convert it.
+            echo "# bed $n: converted from hotbed's cached bench bed $cache" >&2
+            awk -v H=0.6 'NR==1 && $1!="hotbed-bed" {exit 1} /^#/ || NR<=2 {next}
+                {n++; line[n]=sprintf("%d 1 %s %s %s %s %s", $1+1, $11, $12, $2, $3, $4)}
+                END {print "LIGGGHTS data file converted from a hotbed bench bed\n"; print n " atoms\n2 atom types\n";
+                     print "0 0.21 xlo xhi\n0 0.015 ylo yhi\n0 " H " zlo zhi\n\nAtoms\n";
+                     for (i=1;i<=n;i++) print line[i]}' "$cache" > "$bed" || { rm -f "$bed"; die "cannot read $cache"; }
+        fi
+        if [ ! -s "$bed" ]; then
+            echo "# bed $n: exported by hotbed bench dem --liggghts-data" >&2
+            hotbed bench dem --particles "$n" --threads 1 --steps 1 --liggghts-data "$WORK" >&2
+            [ -s "$bed" ] || die "hotbed bench dem --liggghts-data did not write $WORK/$bed"
+            # Walls use atom type 2 in contact.in; hotbed's one-type file gets a second (empty) type.
+            sed -i 's/^\([[:space:]]*\)1 atom types/\12 atom types/' "$bed"
+        fi
+        echo "$bed"
     elif [ "$BED_SOURCE" = hotbed ]; then
-        die "BED_SOURCE=hotbed but 'hotbed bench dem --help' lists no LIGGGHTS-export option"
+        die "BED_SOURCE=hotbed but 'hotbed bench dem --help' lists no --liggghts-data option"
     else
-        echo "# bed $n: settling in LIGGGHTS (in.settle, $SETTLE_STEPS + $RELAX_STEPS steps, 2 procs)" >&2
-        "${MPIRUN[@]}" -np 2 liggghts -var N "$n" -var out "$bed" -var settle_steps "$SETTLE_STEPS" \
-            -var relax_steps "$RELAX_STEPS" -in in.settle -log "settle_$n.log" -screen none >/dev/null
-        [ -s "$bed" ] || die "settling N=$n failed, see $WORK/settle_$n.log"
+        if [ ! -s "$own" ]; then
+            # The damped fall takes longer for a taller column: scale the damped phase with N.
+            local settle=$(( SETTLE_STEPS * n / 50000 > SETTLE_STEPS ? SETTLE_STEPS * n / 50000 : SETTLE_STEPS ))
+            echo "# bed $n: settling in LIGGGHTS (in.settle, $settle + $RELAX_STEPS steps of 1e-5 s, 2 procs)" >&2
+            "${MPIRUN[@]}" -np 2 liggghts -var N "$n" -var out "$own" -var settle_steps "$settle" \
+                -var relax_steps "$RELAX_STEPS" -in in.settle -log "settle_$n.log" -screen none >/dev/null
+            [ -s "$own" ] || die "settling N=$n failed, see $WORK/settle_$n.log"
+            # rms speed from the last thermo line (KE [J], particle mass 1.0581e-5 kg).
+            awk -v n="$n" '$1 ~ /^[0-9]+$/ && $2 == n {ke=$3} END {v=sqrt(2*ke/(n*1.0581e-5));
+                printf "# bed %d: final rms speed %.2g m/s%s\n", n, v, (v > 0.01 ? " (NOT settled: rerun with in.relax or larger SETTLE_STEPS)" : "")}' \
+                "settle_$n.log" >&2
+        fi
+        echo "$own"
     fi
 }
 
-# liggghts_rate N P: best particle-steps/s over REPEAT runs of in.bench on P ranks.
+# liggghts_rate N P BED: best particle-steps/s over REPEAT runs of in.bench on P ranks.
 liggghts_rate() {
-    local n=$1 p=$2 best=0 r log line t atoms steps rate builds
+    local n=$1 p=$2 bedfile=$3 best=0 r log line t atoms steps rate builds coord cpu cpurate
     for r in $(seq "$REPEAT"); do
         log="bench_${n}_np${p}_r${r}.log"
-        "${MPIRUN[@]}" -np "$p" liggghts -var bed "bed_$n.data" -var steps "$STEPS" -in in.bench \
-            -log "$log" -screen none >/dev/null || die "liggghts failed, see $WORK/$log"
-        # Last "Loop time of X on P procs for S steps with N atoms" = the timed run (first is warm-up).
-        line=$(grep '^Loop time of' "$log" | tail -n 1)
+        # bash `time` reports the CPU of all ranks (children of mpirun): a load-insensitive cross-check.
+        cpu=$( { TIMEFORMAT='%U %S'; time "${MPIRUN[@]}" -np "$p" liggghts -var bed "$bedfile" \
+            -var steps "$STEPS" -in in.bench -log "$log" -screen none >/dev/null; } 2>&1 ) \
+            || die "liggghts failed, see $WORK/$log"
+        # "Loop time of X on P procs for S steps with N atoms" of the timed run (not the warm-up / run 0).
+        line=$(grep "^Loop time of .* for $STEPS steps" "$log" | tail -n 1)
         [ -n "$line" ] || die "no 'Loop time' line in $WORK/$log"
         t=$(awk '{print $4}' <<<"$line"); steps=$(awk '{print $9}' <<<"$line"); atoms=$(awk '{print $12}' <<<"$line")
         rate=$(awk -v a="$atoms" -v s="$steps" -v t="$t" 'BEGIN{printf "%.0f", a*s/t}')
-        builds=$(grep '^Neighbor list builds' "$log" | tail -n 1 | awk '{print $5}')
-        echo "#   liggghts N=$atoms np=$p run $r: $steps steps in $t s -> $rate particle-steps/s, $builds rebuilds ($(uptime | sed 's/.*load/load/'))" >&2
+        builds=$(grep '^Neighbor list builds' "$log" | sed -n 2p | awk '{print $5}')
+        coord=$(grep '^bed: coordination' "$log" | awk '{print $3}')
+        # CPU-based rate: N (S + 100 warm-up) / (CPU of all ranks / P); includes read_data, so a lower bound.
+        cpurate=$(awk -v a="$atoms" -v s="$steps" -v c="$(tail -n 1 <<<"$cpu")" -v p="$p" \
+            'BEGIN{split(c, u, " "); printf "%.0f", a*(s+100)/((u[1]+u[2])/p)}')
+        echo "#   liggghts N=$atoms np=$p run $r: $steps steps in $t s -> $rate particle-steps/s (CPU-based $cpurate), $builds rebuilds, coordination $coord ($(uptime | sed 's/.*load/load/'))" >&2
         best=$(awk -v a="$best" -v b="$rate" 'BEGIN{print (b>a)?b:a}')
     done
     echo "$best"
@@ -121,9 +146,10 @@ fi
 echo "# $(uptime)" >&2
 rows=()
 for n in $SIZES; do
-    make_bed "$n"
+    bedfile=$(make_bed "$n")
+    echo "# N=$n: timing on $bedfile" >&2
     declare -A L=() Hb=()
-    for p in $PROCS; do L[$p]=$(liggghts_rate "$n" "$p"); Hb[$p]=$(hotbed_rate "$n" "$p"); done
+    for p in $PROCS; do L[$p]=$(liggghts_rate "$n" "$p" "$bedfile"); Hb[$p]=$(hotbed_rate "$n" "$p"); done
     rows+=("$(printf '%8s | %12s %12s %6s | %12s %12s %6s | %7s %7s' "$n" \
         "${L[1]:--}" "${L[2]:--}" "$(ratio "${L[2]:--}" "${L[1]:--}")" \
         "${Hb[1]:--}" "${Hb[2]:--}" "$(ratio "${Hb[2]:--}" "${Hb[1]:--}")" \
