@@ -143,23 +143,10 @@ impl Fmu {
                 lib: lib_rel.clone(),
                 why: e.to_string(),
             })?;
+        // Resolve `name` with the FMI 2.0 signature `ty`, or name the missing symbol.
         macro_rules! sym {
-            ($name:ident) => {{
-                // SAFETY: the symbol's type is the FMI 2.0 signature of that name.
-                let s: Result<libloading::Symbol<$name>, _> =
-                    unsafe { lib.get(concat!(stringify!($name), "\0").as_bytes()) };
-                match s {
-                    Ok(s) => *s,
-                    Err(_) => {
-                        return Err(FmuError::MissingSymbol {
-                            file: f.clone(),
-                            lib: lib_rel.clone(),
-                            symbol: stringify!($name).into(),
-                        })
-                    }
-                }
-            }};
             ($name:ident : $ty:ident) => {{
+                // SAFETY: the symbol's type is the FMI 2.0 signature of that name.
                 let s: Result<libloading::Symbol<$ty>, _> =
                     unsafe { lib.get(concat!(stringify!($name), "\0").as_bytes()) };
                 match s {
