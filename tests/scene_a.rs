@@ -29,7 +29,7 @@ fn packed_bed_matches_schumann() {
     let (d, s) = (3.95e-3, 4.0e-3);
     let exact = 1.0 - std::f64::consts::PI * d * d * d / (6.0 * s * s * s);
     let eps = pb["bed_porosity_mapped"].as_f64().unwrap();
-    assert!((eps - exact).abs() < 1e-9, "bed porosity {eps} vs {exact}");
+    approx::assert_abs_diff_eq!(eps, exact, epsilon = 1e-9);
     for e in pb["errors_vs_schumann"].as_array().unwrap() {
         let t = e["t"].as_f64().unwrap();
         let rms = e["rms_error_theta_p"].as_f64().unwrap();

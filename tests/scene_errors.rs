@@ -33,7 +33,7 @@ fn presets_parse_and_validate() {
     }
     let b = presets::load("scene_b_d2_t900_f17.55").unwrap();
     // Table 2(b): 17.55 kg/(m2 s) at 0.3901 kg/m3 is 44.99 m/s, printed as 45.0 (3 digits).
-    assert!((b.gas.nozzles[0].velocity[2] - 45.0).abs() < 0.05);
+    approx::assert_abs_diff_eq!(b.gas.nozzles[0].velocity[2], 45.0, epsilon = 0.05);
     assert!(presets::load("scene_b_d4").is_err());
 }
 
