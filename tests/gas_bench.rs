@@ -13,3 +13,11 @@ fn gas_bench() {
 fn gas_bench_bubble_grid() {
     hotbed::gas::bench::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 400);
 }
+
+/// A short run on 30 x 2 x 80 for instruction-count profiling
+/// (`valgrind --tool=callgrind <test binary> --ignored gas_bench_profile`).
+#[test]
+#[ignore]
+fn gas_bench_profile() {
+    hotbed::gas::bench::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 40);
+}

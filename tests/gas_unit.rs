@@ -163,3 +163,59 @@ fn restore_and_step_is_bit_identical_and_writes_vtk() {
     let files = std::fs::read_dir(&out).unwrap().count();
     assert!(files >= 2, "{files} VTK snapshots");
 }
+
+/// T_gas in the first cell layer above the nozzle patch (cells i = 1, 2 at k = 0).
+fn t_near_nozzle(u: &GasUnit) -> f64 {
+    let mut t = vec![0.0; 64];
+    u.get_real(var(u, "T_gas"), 0, &mut t).unwrap();
+    // flat index i + 4 * (j + 2 * k), k = 0
+    [1, 2, 5, 6].iter().map(|&c| t[c]).fold(f64::MIN, f64::max)
+}
+
+/// The nozzle temperature is a parameter: set before the first step it reaches the gas near the
+/// nozzle. The jet's excess enthalpy flux rho_in u cp (T_in - 300 K) scales with
+/// (T_in - 300)/T_in for an ideal gas at fixed superficial velocity: 4/3 times larger at 900 K
+/// than at the scene's 600 K, so the temperature excess of the first cell after 3 ms must grow
+/// by clearly more than 1.2 (margin for the lighter gas displacing less mass). The scheme is
+/// bounded (TVD convection, implicit conduction, no sources): T never exceeds the 900 K inflow.
+#[test]
+fn nozzle_temperature_parameter_reaches_the_gas() {
+    let log = Log::silent();
+    let (mut plain, _d0) = unit();
+    plain.do_step(0.0, 3e-3, &log).unwrap();
+    let t_plain = t_near_nozzle(&plain);
+    assert!(t_plain <= 600.0 + 1e-9, "{t_plain}");
+
+    let (mut u, _dir) = unit();
+    let p = var(&u, "nozzle0_temperature");
+    let mut v = [0.0];
+    u.get_real(p, 0, &mut v).unwrap();
+    assert_eq!(v[0], 600.0, "start value from the scene");
+    for name in [
+        "z_min_inflow_velocity_z",
+        "z_min_inflow_temperature",
+        "z_max_outlet_pressure",
+        "nozzle0_switch_time",
+        "nozzle0_velocity_after_z",
+        "nozzle0_temperature_after",
+    ] {
+        var(&u, name);
+    }
+    let e = u.set_real(p, 0, &[-5.0]).unwrap_err();
+    assert!(e.contains("nozzle0_temperature"), "{e}");
+    u.set_real(p, 0, &[900.0]).unwrap();
+    u.get_real(p, 0, &mut v).unwrap();
+    assert_eq!(v[0], 900.0);
+    u.do_step(0.0, 3e-3, &log).unwrap();
+    let t = t_near_nozzle(&u);
+    let gain = (t - 300.0) / (t_plain - 300.0);
+    assert!(
+        gain > 1.2 && t <= 900.0 + 1e-9,
+        "T near the nozzle {t} K with 900 K, {t_plain} K with 600 K"
+    );
+    let e = u.set_real(p, 0, &[800.0]).unwrap_err();
+    assert!(
+        e.contains("nozzle0_temperature") && e.contains("fixed"),
+        "{e}"
+    );
+}

@@ -28,6 +28,7 @@ pub mod energy;
 pub mod iccg;
 pub mod layout;
 pub mod momentum;
+pub mod params;
 pub mod pressure;
 pub mod solver;
 pub mod tvd;

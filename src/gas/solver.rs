@@ -788,6 +788,25 @@ impl GasSolver {
             *o = 0.5 * (u[c] + u[c - s]);
         }
     }
+    /// Elements `start..start + out.len()` (grid order) of output field `k`: 0..=2 the
+    /// cell-centred velocity components, 3 pressure, 4 temperature, 5 density.
+    pub fn output_into(&self, k: usize, start: usize, out: &mut [f64]) {
+        let lay = self.lay;
+        let cells = start..(start + out.len()).min(lay.cells());
+        if k < 3 {
+            let (s, u) = (lay.s[k], &self.state.u[k]);
+            for (o, cell) in out.iter_mut().zip(cells) {
+                let c = lay.padded(cell);
+                *o = 0.5 * (u[c] + u[c - s]);
+            }
+        } else {
+            let s = &self.state;
+            let f = [&s.p, &s.t, &s.rho][(k - 3).min(2)];
+            for (o, cell) in out.iter_mut().zip(cells) {
+                *o = f[lay.padded(cell)];
+            }
+        }
+    }
     /// Pressure, temperature, density as owned vectors (grid order).
     pub fn pressure(&self) -> Vec<f64> {
         self.interior(&self.state.p).collect()

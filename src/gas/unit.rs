@@ -6,9 +6,10 @@
 //! `<resources>/scene.toml`. A communication step must be a whole multiple of `dt_fluid`; inputs
 //! are validated before stepping and a failed step leaves the state as it was.
 
+use super::params::{self, Param};
 use super::solver::{steps_in, Coupling, GasSolver, GasState, StepStats};
 use super::vtk;
-use crate::scene::{Boundary, Scene};
+use crate::scene::Scene;
 use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, Variability};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -44,23 +45,9 @@ const OUT_SCALARS: [(&str, &str, &str); 7] = [
         "",
     ),
 ];
-const PARAMS: [(&str, &str, &str); 7] = [
-    ("viscosity", "gas dynamic viscosity", "Pa.s"),
-    ("conductivity", "gas thermal conductivity", "W/(m.K)"),
-    ("cp", "gas heat capacity", "J/(kg.K)"),
-    ("dt_fluid", "fluid time step", "s"),
-    ("outlet_pressure", "reference and outlet pressure", "Pa"),
-    ("initial_temperature", "initial gas temperature", "K"),
-    (
-        "vtk_interval",
-        "interval of VTK snapshots into output_dir (0 = none)",
-        "s",
-    ),
-];
 const V_OUT: usize = N_INPUTS;
 const V_SCALAR: usize = V_OUT + OUT_FIELDS.len();
 const V_PARAM: usize = V_SCALAR + OUT_SCALARS.len();
-const V_DIR: usize = V_PARAM + PARAMS.len();
 
 /// The saved state of the unit: the solver state, the inputs and the output bookkeeping.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -75,6 +62,8 @@ pub struct GasUnitState {
 pub struct GasUnit {
     scene: Scene,
     vars: VarTable,
+    /// Parameter table of this scene (value references from `V_PARAM` on, then `output_dir`).
+    params: Vec<Param>,
     gas: GasSolver,
     input: Coupling,
     last: StepStats,
@@ -85,7 +74,7 @@ pub struct GasUnit {
     backup: Option<GasState>,
 }
 
-fn table(cells: usize, scene: &Scene) -> VarTable {
+fn table(cells: usize, scene: &Scene, params: &[Param]) -> VarTable {
     let mut vars = Vec::new();
     let inputs: [(&str, &str, f64, &str); N_INPUTS] = [
         ("porosity", "gas volume fraction eps", 1.0, ""),
@@ -160,24 +149,14 @@ fn table(cells: usize, scene: &Scene) -> VarTable {
             1,
         ));
     }
-    let g = &scene.gas;
-    let starts = [
-        g.viscosity,
-        g.conductivity,
-        g.cp,
-        scene.time.dt_fluid,
-        g.pressure,
-        g.temperature,
-        scene.output.vtk_interval,
-    ];
-    for ((n, d, u), s) in PARAMS.iter().zip(starts) {
+    for p in params {
         vars.push(VarSpec::real(
-            n,
-            d,
+            &p.name,
+            &p.description,
             Causality::Parameter,
             Variability::Fixed,
-            Some(s),
-            u,
+            Some((p.get)(scene)),
+            p.unit,
             1,
         ));
     }
@@ -199,8 +178,10 @@ impl GasUnit {
     pub fn from_scene(scene: Scene) -> UnitResult<GasUnit> {
         let gas = GasSolver::new(&scene).map_err(|e| e.to_string())?;
         let cells = gas.grid().cells();
+        let params = params::table(&scene);
         Ok(GasUnit {
-            vars: table(cells, &scene),
+            vars: table(cells, &scene, &params),
+            params,
             input: Coupling::empty(cells),
             vtk_interval: scene.output.vtk_interval,
             scene,
@@ -230,49 +211,28 @@ impl GasUnit {
         }
     }
 
+    /// Value reference of `output_dir` (after the parameters).
+    fn v_dir(&self) -> usize {
+        V_PARAM + self.params.len()
+    }
+
     fn set_parameter(&mut self, p: usize, v: f64) -> UnitResult {
+        let par = &self.params[p];
         if self.gas.state().steps > 0 {
             return Err(format!(
                 "parameter `{}` is fixed after the first step",
-                PARAMS[p].0
+                par.name
             ));
         }
-        if !(v.is_finite() && (v > 0.0 || (p == 6 && v >= 0.0))) {
-            return Err(format!(
-                "parameter `{}` = {v}: must be a positive number",
-                PARAMS[p].0
-            ));
-        }
+        par.check(v)?;
         let mut s = self.scene.clone();
-        match p {
-            0 => s.gas.viscosity = v,
-            1 => s.gas.conductivity = v,
-            2 => s.gas.cp = v,
-            3 => s.time.dt_fluid = v,
-            4 => {
-                s.gas.pressure = v;
-                let b = &mut s.gas.boundaries;
-                for f in [
-                    &mut b.x_min,
-                    &mut b.x_max,
-                    &mut b.y_min,
-                    &mut b.y_max,
-                    &mut b.z_min,
-                    &mut b.z_max,
-                ] {
-                    if let Boundary::PressureOutlet { pressure } = f {
-                        *pressure = v;
-                    }
-                }
-            }
-            5 => s.gas.temperature = v,
-            _ => {
-                self.vtk_interval = v;
-                self.next_vtk = 0.0;
-                return Ok(());
-            }
+        (par.set)(&mut s, v);
+        if par.rebuild {
+            self.gas =
+                GasSolver::new(&s).map_err(|e| format!("parameter `{}` = {v}: {e}", par.name))?;
         }
-        self.gas = GasSolver::new(&s).map_err(|e| e.to_string())?;
+        self.vtk_interval = s.output.vtk_interval;
+        self.next_vtk = 0.0;
         self.scene = s;
         Ok(())
     }
@@ -336,7 +296,6 @@ impl Unit for GasUnit {
     }
 
     fn get_real(&self, var: usize, start: usize, out: &mut [f64]) -> UnitResult {
-        let cells = self.gas.grid().cells();
         let len = self
             .vars
             .vars
@@ -363,27 +322,12 @@ impl Unit for GasUnit {
             ][var];
             out.copy_from_slice(&v[start..start + out.len()]);
         } else if var < V_SCALAR {
-            let mut buf = vec![0.0; cells];
-            match var - V_OUT {
-                a @ 0..=2 => self.gas.velocity_into(a, &mut buf),
-                3 => self.gas.pressure_into(&mut buf),
-                4 => self.gas.temperature_into(&mut buf),
-                _ => self.gas.density_into(&mut buf),
-            }
-            out.copy_from_slice(&buf[start..start + out.len()]);
+            // straight into `out`: no per-call allocation
+            self.gas.output_into(var - V_OUT, start, out);
         } else if var < V_PARAM {
             out[0] = self.scalar(var - V_SCALAR);
-        } else if var < V_DIR {
-            let g = &self.scene.gas;
-            out[0] = match var - V_PARAM {
-                0 => g.viscosity,
-                1 => g.conductivity,
-                2 => g.cp,
-                3 => self.scene.time.dt_fluid,
-                4 => g.pressure,
-                5 => g.temperature,
-                _ => self.vtk_interval,
-            };
+        } else if var < self.v_dir() {
+            out[0] = (self.params[var - V_PARAM].get)(&self.scene);
         } else {
             return Err(format!("variable {var} is not a Real"));
         }
@@ -402,7 +346,7 @@ impl Unit for GasUnit {
             }
             v[start..start + values.len()].copy_from_slice(values);
             Ok(())
-        } else if (V_PARAM..V_DIR).contains(&var) {
+        } else if (V_PARAM..self.v_dir()).contains(&var) {
             self.set_parameter(var - V_PARAM, values[0])
         } else {
             Err(format!(
@@ -413,7 +357,7 @@ impl Unit for GasUnit {
     }
 
     fn get_string(&self, var: usize) -> UnitResult<String> {
-        if var == V_DIR {
+        if var == self.v_dir() {
             Ok(self.output_dir.clone())
         } else {
             Err(format!("variable {var} is not a String"))
@@ -421,7 +365,7 @@ impl Unit for GasUnit {
     }
 
     fn set_string(&mut self, var: usize, value: &str) -> UnitResult {
-        if var == V_DIR {
+        if var == self.v_dir() {
             self.output_dir = value.to_string();
             Ok(())
         } else {
