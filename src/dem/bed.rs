@@ -128,6 +128,17 @@ pub fn settle(
     settle_time: f64,
     damping: f64,
 ) -> Result<Particles, DemError> {
+    settle_with(scene, particles, settle_time, damping, 10.0)
+}
+
+/// [`settle`] with a step of t_c / `steps_per_contact` (>= 5, the solver's limit).
+pub fn settle_with(
+    scene: &Scene,
+    particles: Particles,
+    settle_time: f64,
+    damping: f64,
+    steps_per_contact: f64,
+) -> Result<Particles, DemError> {
     let mut params = DemParams::from_scene(scene);
     params.damping = damping;
     let kernel = Kernel::new(
@@ -136,8 +147,8 @@ pub fn settle(
     )
     .map_err(DemError::Setup)?;
     let mut s = DemSolver::with_params(params.clone(), particles, kernel.clone())?;
-    // The fastest step the seed's criterion allows.
-    params.dt = s.contact_time() / 10.0;
+    // The fastest step the criterion allows.
+    params.dt = s.contact_time() / steps_per_contact.max(5.0);
     let particles = std::mem::take(&mut s.particles);
     let mut s = DemSolver::with_params(params, particles, kernel)?;
     let n = s.len().max(1) as f64;

@@ -2,9 +2,11 @@
 //! (Table 2: k_n 1e4 N/m, k_t 3212.7 N/m, e_n 0.97, beta_0 0.33, friction 0.1, dt 2.5e-6 s,
 //! skin 0.15 d, gravity, no gas), and a LIGGGHTS data-file export of the same bed.
 
-use super::bed::{jittered_lattice, load_bed, save_bed, settle};
+use super::bed::{jittered_lattice, load_bed, save_bed, settle_with};
+use super::neighbour::WALL_KEY0;
 use super::particles::Particles;
 use super::solver::DemSolver;
+use super::vec3::{norm2, sub};
 use super::DemError;
 use crate::scene::Scene;
 use std::io::Write;
@@ -21,8 +23,14 @@ pub struct BenchResult {
     pub particle_steps_per_second: f64,
     /// Bytes per particle: all array capacities incl. list and history, / N.
     pub bytes_per_particle: f64,
-    /// Contacts (overlapping pairs and walls) per particle at the end.
-    pub contacts_per_particle: f64,
+    /// Mean coordination number at the end: 2 x overlapping particle pairs / N.
+    pub coordination: f64,
+    /// Wall contacts per particle at the end.
+    pub wall_contacts_per_particle: f64,
+    /// Bed porosity in the slab 0.2 h .. 0.8 h (h: bed height) at the end.
+    pub porosity: f64,
+    /// FNV-1a hash of the final positions and velocities in id order (equal hashes: identical runs).
+    pub state_hash: u64,
     /// Neighbour-list builds during the timed steps.
     pub rebuilds: u64,
 }
@@ -82,18 +90,59 @@ fn bench_height(n: usize) -> f64 {
     ((n as f64 / layer).ceil() * 0.0022 + 0.01).max(0.05)
 }
 
+/// Settling time limit of the bench bed \[s\] (step t_c/5): the top of the 1.1 d lattice falls
+/// about 40 % of its height (0.13 s free fall for 50k particles), then the damped bed comes to
+/// rest.
+pub const SETTLE_TIME: f64 = 0.6;
+/// Beds larger than this are copies of the settled bed of this size stacked on each other
+/// (pouring 130k particles from a lattice would take ~1e10 particle-steps).
+pub const STACK_BASE: usize = 50_000;
+/// Settling time limit of the seams between stacked copies \[s\] (they close by < 1 d).
+pub const SEAM_SETTLE_TIME: f64 = 0.1;
+/// Velocity damping while settling \[1/s\].
+pub const SETTLE_DAMPING: f64 = 20.0;
+
 /// The settled bench bed of about `n_target` particles, cached under the system temp folder
-/// (`hotbed_dem_bench_<n>.dat`): a jittered lattice settled for 0.1 s with damping.
+/// (`hotbed_dem_bench_v2_<n>.dat`): a jittered lattice settled with damping until the kinetic
+/// energy is below 1e-4 m g d per particle (at most [`SETTLE_TIME`]).
 pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
     let scene = bench_scene(bench_height(n_target));
-    let file: PathBuf = std::env::temp_dir().join(format!("hotbed_dem_bench_{n_target}.dat"));
+    let file: PathBuf = std::env::temp_dir().join(format!("hotbed_dem_bench_v2_{n_target}.dat"));
     if file.exists() {
         if let Ok(p) = load_bed(&file) {
             return Ok((scene, p));
         }
     }
-    let lattice = jittered_lattice(&scene, n_target, 7)?;
-    let p = settle(&scene, lattice, 0.1, 20.0)?;
+    let p = if n_target <= STACK_BASE {
+        let lattice = jittered_lattice(&scene, n_target, 7)?;
+        settle_with(&scene, lattice, SETTLE_TIME, SETTLE_DAMPING, 5.0)?
+    } else {
+        // Stack copies of the settled base bed, keep the lowest n_target, let the seams settle.
+        let (_, base) = bench_bed(STACK_BASE)?;
+        let top = (0..base.len())
+            .map(|i| base.x[i][2] + 0.5 * base.diameter[i])
+            .fold(0.0, f64::max);
+        let shift = top + 0.05 * scene.particles.diameter;
+        let mut all: Vec<(f64, usize, usize)> = Vec::new();
+        for k in 0..n_target.div_ceil(base.len()) {
+            for i in 0..base.len() {
+                all.push((base.x[i][2] + k as f64 * shift, k, i));
+            }
+        }
+        all.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let mut p = Particles::default();
+        for &(z, _, i) in &all[..n_target] {
+            let x = [base.x[i][0], base.x[i][1], z];
+            p.push(
+                x,
+                base.diameter[i],
+                base.density[i],
+                base.temperature[i],
+                false,
+            );
+        }
+        settle_with(&scene, p, SEAM_SETTLE_TIME, SETTLE_DAMPING, 5.0)?
+    };
     save_bed(&file, &p)?;
     Ok((scene, p))
 }
@@ -121,7 +170,7 @@ pub fn bench(
             s.step()?;
         }
         let seconds = t0.elapsed().as_secs_f64();
-        let contacts = s.list.entries.iter().filter(|e| e.f != [0.0; 3]).count();
+        let (coordination, walls) = contacts(&s);
         Ok(BenchResult {
             n_particles: s.len(),
             threads,
@@ -129,18 +178,110 @@ pub fn bench(
             seconds,
             particle_steps_per_second: (s.len() * steps) as f64 / seconds,
             bytes_per_particle: s.bytes_per_particle(),
-            contacts_per_particle: contacts as f64 / s.len() as f64,
+            coordination,
+            wall_contacts_per_particle: walls,
+            porosity: porosity(&s.particles, &scene),
+            state_hash: state_hash(&s.particles),
             rebuilds: s.list.builds - b0,
         })
     })
+}
+
+/// Mean coordination number (2 x overlapping pairs / N) and wall contacts per particle.
+pub fn contacts(s: &DemSolver) -> (f64, f64) {
+    let p = &s.particles;
+    let size = s.params.size;
+    let (mut pairs, mut walls) = (0usize, 0usize);
+    for i in 0..p.len() {
+        let ri = 0.5 * p.diameter[i];
+        for e in &s.list.entries[s.list.start[i] as usize..s.list.start[i + 1] as usize] {
+            if e.j < WALL_KEY0 {
+                let j = e.j as usize;
+                let rs = ri + 0.5 * p.diameter[j];
+                if norm2(sub(p.x[j], p.x[i])) < rs * rs {
+                    pairs += 1;
+                }
+            } else {
+                let w = (e.j - WALL_KEY0) as usize;
+                let a = w / 2;
+                let gap = if w % 2 == 0 {
+                    p.x[i][a]
+                } else {
+                    size[a] - p.x[i][a]
+                };
+                if gap < ri {
+                    walls += 1;
+                }
+            }
+        }
+    }
+    let n = p.len().max(1) as f64;
+    (2.0 * pairs as f64 / n, walls as f64 / n)
+}
+
+/// Volume of a sphere of radius r centred at height zc inside the slab z0 < z < z1 \[m3\].
+fn sphere_in_slab(zc: f64, r: f64, z0: f64, z1: f64) -> f64 {
+    // Volume of the sphere below height z: pi (r h^2 - h^3/3) with h = z - (zc - r) clamped.
+    let below = |z: f64| {
+        let h = (z - (zc - r)).clamp(0.0, 2.0 * r);
+        std::f64::consts::PI * (r * h * h - h * h * h / 3.0)
+    };
+    below(z1) - below(z0)
+}
+
+/// Porosity of the bed in the slab 0.2 h < z < 0.8 h, h = the bed height (mean top of the
+/// highest 1 % of the particles), exact sphere-slab volumes.
+pub fn porosity(p: &Particles, scene: &Scene) -> f64 {
+    if p.is_empty() {
+        return 1.0;
+    }
+    let mut tops: Vec<f64> = (0..p.len())
+        .map(|i| p.x[i][2] + 0.5 * p.diameter[i])
+        .collect();
+    tops.sort_by(|a, b| b.total_cmp(a));
+    let k = (p.len() / 100).max(1);
+    let h = tops[..k].iter().sum::<f64>() / k as f64;
+    let (z0, z1) = (0.2 * h, 0.8 * h);
+    let solid: f64 = (0..p.len())
+        .map(|i| sphere_in_slab(p.x[i][2], 0.5 * p.diameter[i], z0, z1))
+        .sum();
+    1.0 - solid / (scene.domain.lx * scene.domain.ly * (z1 - z0))
+}
+
+/// FNV-1a over the bits of positions and velocities in id order.
+pub fn state_hash(p: &Particles) -> u64 {
+    let mut order: Vec<usize> = (0..p.len()).collect();
+    order.sort_by_key(|&i| p.id[i]);
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for i in order {
+        for v in p.x[i].iter().chain(p.v[i].iter()) {
+            for b in v.to_bits().to_le_bytes() {
+                h = (h ^ b as u64).wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+    }
+    h
 }
 
 /// Run the bench for the given sizes and thread counts and print a table.
 pub fn print_bench(sizes: &[usize], threads: &[usize], steps: usize) -> Result<(), DemError> {
     println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps");
     println!(
-        "{:>9} {:>7} {:>10} {:>14} {:>10} {:>9} {:>8}",
-        "particles", "threads", "time [s]", "p-steps/s", "B/particle", "contacts", "rebuilds"
+        "Z: mean coordination number (contacts per particle, each pair counted for both); walls: \
+         wall contacts per particle; porosity in the slab 0.2-0.8 of the bed height"
+    );
+    println!(
+        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>16}",
+        "particles",
+        "threads",
+        "time [s]",
+        "p-steps/s",
+        "B/particle",
+        "Z",
+        "walls",
+        "porosity",
+        "rebuilds",
+        "state hash"
     );
     for &n in sizes {
         let mut base = None;
@@ -149,14 +290,17 @@ pub fn print_bench(sizes: &[usize], threads: &[usize], steps: usize) -> Result<(
             let speedup = base.map(|b: f64| r.particle_steps_per_second / b);
             base.get_or_insert(r.particle_steps_per_second);
             println!(
-                "{:>9} {:>7} {:>10.3} {:>14.4e} {:>10.0} {:>9.2} {:>8} {}",
+                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:016x} {}",
                 r.n_particles,
                 r.threads,
                 r.seconds,
                 r.particle_steps_per_second,
                 r.bytes_per_particle,
-                r.contacts_per_particle,
+                r.coordination,
+                r.wall_contacts_per_particle,
+                r.porosity,
                 r.rebuilds,
+                r.state_hash,
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
         }

@@ -29,7 +29,16 @@ pub struct ContactInput {
 /// A contact law: the force on particle i, normal magnitude (> 0 = repulsive) and tangential
 /// vector, updating the tangential spring `xi` in place.
 pub trait ContactLaw {
-    fn force(&self, c: &ContactInput, xi: &mut V3) -> (f64, V3);
+    /// Constants of a pair that depend only on its effective mass (damping coefficients); the
+    /// force loop reuses them while consecutive contacts share m_eff (always, for one size).
+    type Pair: Copy;
+    fn pair(&self, m_eff: f64) -> Self::Pair;
+    /// The force with the pair constants `pair(c.m_eff)`.
+    fn force_pair(&self, c: &ContactInput, pair: &Self::Pair, xi: &mut V3) -> (f64, V3);
+    #[inline(always)]
+    fn force(&self, c: &ContactInput, xi: &mut V3) -> (f64, V3) {
+        self.force_pair(c, &self.pair(c.m_eff), xi)
+    }
     /// Duration of a binary contact for effective mass `m_eff` \[s\] (for the time-step check).
     fn contact_time(&self, m_eff: f64) -> f64;
 }

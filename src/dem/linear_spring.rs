@@ -18,7 +18,7 @@
 //! force ends a little before the overlap vanishes.
 
 use super::contact::{ContactInput, ContactLaw};
-use super::vec3::{axpy, dot, norm, norm2, scale, V3};
+use super::vec3::{axpy, dot, norm2, scale, V3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -80,9 +80,20 @@ impl LinearSpringDashpot {
 }
 
 impl ContactLaw for LinearSpringDashpot {
+    /// (eta_n, eta_t) \[kg/s\].
+    type Pair = [f64; 2];
     #[inline(always)]
-    fn force(&self, c: &ContactInput, xi: &mut V3) -> (f64, V3) {
-        let mut f_n = self.k_n * c.overlap + self.eta_n(c.m_eff) * c.v_n;
+    fn pair(&self, m_eff: f64) -> [f64; 2] {
+        [
+            self.eta_n(m_eff),
+            2.0 * self.gamma_t * (2.0 / 7.0 * m_eff * self.k_t).sqrt(),
+        ]
+    }
+
+    #[inline(always)]
+    fn force_pair(&self, c: &ContactInput, pair: &[f64; 2], xi: &mut V3) -> (f64, V3) {
+        let [eta_n, eta_t] = *pair;
+        let mut f_n = self.k_n * c.overlap + eta_n * c.v_n;
         if self.clip && f_n < 0.0 {
             f_n = 0.0;
         }
@@ -98,11 +109,13 @@ impl ContactLaw for LinearSpringDashpot {
             *xi = t;
         }
         *xi = axpy(*xi, c.dt, c.v_t);
-        let eta_t = 2.0 * self.gamma_t * (2.0 / 7.0 * c.m_eff * self.k_t).sqrt();
         let mut f_t = axpy(scale(*xi, -self.k_t), -eta_t, c.v_t);
         let limit = self.friction * f_n.abs();
-        let ft = norm(f_t);
-        if ft > limit {
+        let ft2 = norm2(f_t);
+        // sqrt is correctly rounded and monotone, so below (1 - 1e-12) limit^2 the rounded |F_t|
+        // cannot exceed the limit: the sqrt is only taken near or beyond it (same bits).
+        if ft2 > limit * limit * (1.0 - 1e-12) && ft2.sqrt() > limit {
+            let ft = ft2.sqrt();
             // Gross sliding: Coulomb force along the trial direction, spring at the limit.
             f_t = if ft > 0.0 {
                 scale(f_t, limit / ft)

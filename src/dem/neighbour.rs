@@ -63,6 +63,16 @@ pub struct SearchBox {
 /// Particles per parallel work item (fixed, so results never depend on the thread count).
 pub const BLOCK: usize = 512;
 
+impl Entry {
+    /// No contact: history and forces reset, partner kept.
+    #[inline(always)]
+    pub fn clear(&mut self) {
+        self.xi = [0.0; 3];
+        self.f = [0.0; 3];
+        self.c = [0.0; 3];
+    }
+}
+
 impl NeighbourList {
     pub fn bytes(&self) -> usize {
         self.start.capacity() * 4

@@ -28,6 +28,16 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+/// What the force pass does to each particle once its force is known.
+#[derive(Clone, Copy, Debug)]
+enum After {
+    Nothing,
+    /// v += F/m h, w += T/I h.
+    Kick(f64),
+    /// Kick by h, then x += v h (symplectic Euler).
+    KickDrift(f64),
+}
+
 /// Largest overlap allowed, as a fraction of the smaller diameter.
 pub const MAX_OVERLAP_RATIO: f64 = 0.05;
 
@@ -120,6 +130,10 @@ pub struct DemSolver {
     pub heat_rate: Vec<f64>,
     heat_rate_valid: bool,
     forces_valid: bool,
+    /// Whether some particle moved more than skin/2 since the list build, as found by the last
+    /// Euler step's drift (None: unknown, check). Edit positions only through a new solver or
+    /// call [`DemSolver::rebuild`] after editing them.
+    moved: Option<bool>,
     /// Largest overlap / d of the last force evaluation.
     pub max_overlap_ratio: f64,
     /// Time-step warnings found at construction.
@@ -191,6 +205,7 @@ impl DemSolver {
             heat_rate: Vec::new(),
             heat_rate_valid: false,
             forces_valid: false,
+            moved: None,
             max_overlap_ratio: 0.0,
             warnings,
             all_fixed,
@@ -224,6 +239,7 @@ impl DemSolver {
     pub fn rebuild(&mut self) {
         let g = self.search_box();
         let perm = self.list.rebuild(&mut self.particles, &g);
+        self.moved = None;
         self.gas.permute(&perm);
         if self.heat_rate.len() == perm.len() {
             self.heat_rate = perm.iter().map(|&k| self.heat_rate[k as usize]).collect();
@@ -231,7 +247,11 @@ impl DemSolver {
     }
 
     fn maybe_rebuild(&mut self) {
-        if self.list.needs_rebuild(&self.particles, self.params.skin) {
+        let moved = match self.moved.take() {
+            Some(m) if self.list.x_ref.len() == self.particles.len() => m,
+            _ => self.list.needs_rebuild(&self.particles, self.params.skin),
+        };
+        if moved {
             self.rebuild();
         }
     }
@@ -254,21 +274,38 @@ impl DemSolver {
 
     /// Evaluate all forces and torques at the current positions and velocities.
     pub fn compute_forces(&mut self) -> Result<(), DemError> {
-        let ContactModel::LinearSpringDashpot(law) = self.params.contact.clone();
-        self.compute_forces_with(&law)
+        self.forces_then(After::Nothing).map(|_| ())
     }
 
-    fn compute_forces_with<L: ContactLaw + Sync>(&mut self, law: &L) -> Result<(), DemError> {
+    /// Forces, then the integrator's update of each particle in the same pass.
+    fn forces_then(&mut self, after: After) -> Result<Option<usize>, DemError> {
+        let ContactModel::LinearSpringDashpot(law) = self.params.contact.clone();
+        self.forces_then_with(&law, after)
+    }
+
+    /// Phase A: the contact force of every list entry, one block of [`BLOCK`] particles per work
+    /// item; each particle also sums its own entries (gravity first, then in entry order).
+    /// Phase B: every particle subtracts its reverse entries (fixed order), adds gas and damping
+    /// forces and, in the same pass, applies `after` (kick or kick + drift). Two parallel regions
+    /// per step; the order of every sum is fixed, so the result does not depend on the threads.
+    fn forces_then_with<L: ContactLaw + Sync>(
+        &mut self,
+        law: &L,
+        after: After,
+    ) -> Result<Option<usize>, DemError> {
         let n = self.particles.len();
         let dt = self.params.dt;
         let size = self.params.size;
-        // Phase A: contact force of every list entry, one block of particles per work item.
+        let g = self.params.gravity;
+        let mut force = std::mem::take(&mut self.particles.force);
+        let mut torque = std::mem::take(&mut self.particles.torque);
+        let nblk = n.div_ceil(BLOCK);
         let worst3 = {
             let p = &self.particles;
             let start = &self.list.start;
-            let mut blocks: Vec<(usize, &mut [Entry])> = Vec::with_capacity(n.div_ceil(BLOCK));
+            let mut blocks: Vec<(usize, &mut [Entry])> = Vec::with_capacity(nblk);
             let mut rest: &mut [Entry] = &mut self.list.entries;
-            for b in 0..n.div_ceil(BLOCK) {
+            for b in 0..nblk {
                 let lo = start[b * BLOCK] as usize;
                 let hi = start[((b + 1) * BLOCK).min(n)] as usize;
                 let (a, r) = rest.split_at_mut(hi - lo);
@@ -277,37 +314,45 @@ impl DemSolver {
             }
             blocks
                 .into_par_iter()
-                .map(|(b, ent)| {
+                .zip(force.par_chunks_mut(BLOCK))
+                .zip(torque.par_chunks_mut(BLOCK))
+                .map(|(((b, ent), fb), tb)| {
                     let mut worst = (0.0f64, u32::MAX, u32::MAX);
                     let base = start[b * BLOCK] as usize;
-                    for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                    let i0 = b * BLOCK;
+                    // (1/m_i + 1/m_j, m_eff, pair constants) of the last contact.
+                    let mut memo = (f64::NAN, 0.0, law.pair(1.0));
+                    for i in i0..((b + 1) * BLOCK).min(n) {
                         let es = &mut ent[start[i] as usize - base..start[i + 1] as usize - base];
                         let xi = p.x[i];
                         let vi = p.v[i];
                         let wi = p.w[i];
                         let ri = 0.5 * p.diameter[i];
                         let inv_i = p.inv_mass[i];
+                        let mut fs = scale(g, p.mass[i]);
+                        let mut cs = [0.0; 3];
                         for e in es.iter_mut() {
-                            let (nrm, overlap, vrel, m_eff, d_min) = if e.j < WALL_KEY0 {
+                            let (nrm, overlap, vrel, inv_sum, d_min) = if e.j < WALL_KEY0 {
                                 let j = e.j as usize;
                                 let dvec = sub(p.x[j], xi);
                                 let rj = 0.5 * p.diameter[j];
                                 let rs = ri + rj;
                                 let dist2 = norm2(dvec);
                                 if dist2 >= rs * rs {
-                                    *e = Entry {
-                                        j: e.j,
-                                        key: e.key,
-                                        ..Entry::default()
-                                    };
+                                    e.clear();
                                     continue;
                                 }
                                 let dist = dist2.sqrt();
                                 let nrm = scale(dvec, 1.0 / dist);
                                 let rw = axpy(scale(wi, ri), rj, p.w[j]);
                                 let vrel = add(sub(vi, p.v[j]), cross(rw, nrm));
-                                let m_eff = 1.0 / (inv_i + p.inv_mass[j]);
-                                (nrm, rs - dist, vrel, m_eff, 2.0 * ri.min(rj))
+                                (
+                                    nrm,
+                                    rs - dist,
+                                    vrel,
+                                    inv_i + p.inv_mass[j],
+                                    2.0 * ri.min(rj),
+                                )
                             } else {
                                 let w = (e.j - WALL_KEY0) as usize;
                                 let a = w / 2;
@@ -317,19 +362,19 @@ impl DemSolver {
                                     (size[a] - xi[a], 1.0)
                                 };
                                 if gap >= ri {
-                                    *e = Entry {
-                                        j: e.j,
-                                        key: e.key,
-                                        ..Entry::default()
-                                    };
+                                    e.clear();
                                     continue;
                                 }
                                 let mut nrm = [0.0; 3];
                                 nrm[a] = sign;
                                 let rw = scale(wi, ri);
                                 let vrel = add(vi, cross(rw, nrm));
-                                (nrm, ri - gap, vrel, 1.0 / inv_i, 2.0 * ri)
+                                (nrm, ri - gap, vrel, inv_i, 2.0 * ri)
                             };
+                            if inv_sum != memo.0 {
+                                let m_eff = 1.0 / inv_sum;
+                                memo = (inv_sum, m_eff, law.pair(m_eff));
+                            }
                             let v_n = dot(vrel, nrm);
                             let v_t = axpy(vrel, -v_n, nrm);
                             let c = ContactInput {
@@ -337,17 +382,21 @@ impl DemSolver {
                                 v_n,
                                 v_t,
                                 n: nrm,
-                                m_eff,
+                                m_eff: memo.1,
                                 dt,
                             };
-                            let (f_n, f_t) = law.force(&c, &mut e.xi);
+                            let (f_n, f_t) = law.force_pair(&c, &memo.2, &mut e.xi);
                             e.f = axpy(f_t, -f_n, nrm);
                             e.c = cross(nrm, f_t);
+                            fs = add(fs, e.f);
+                            cs = add(cs, e.c);
                             let ratio = overlap / d_min;
                             if ratio > worst.0 {
                                 worst = (ratio, p.id[i], e.key);
                             }
                         }
+                        fb[i - i0] = fs;
+                        tb[i - i0] = cs;
                     }
                     worst
                 })
@@ -365,61 +414,11 @@ impl DemSolver {
         };
         let (max_ratio, worst) = (worst3.0, (worst3.1, worst3.2));
         self.max_overlap_ratio = max_ratio;
-
-        // Phase B: every particle gathers its own force (fixed order) plus body and gas forces.
-        let mut force = std::mem::take(&mut self.particles.force);
-        let mut torque = std::mem::take(&mut self.particles.torque);
-        {
-            let p = &self.particles;
-            let list = &self.list;
-            let g = self.params.gravity;
-            let gas = &self.gas;
-            let has_gas = !gas.u.is_empty();
-            let drag = self.params.drag;
-            let damping = self.params.damping;
-            force
-                .par_iter_mut()
-                .zip(torque.par_iter_mut())
-                .enumerate()
-                .with_min_len(BLOCK)
-                .for_each(|(i, (f, t))| {
-                    let mut fs = scale(g, p.mass[i]);
-                    let mut cs = [0.0; 3];
-                    for e in &list.entries[list.start[i] as usize..list.start[i + 1] as usize] {
-                        fs = add(fs, e.f);
-                        cs = add(cs, e.c);
-                    }
-                    for &k in &list.rev[list.rev_start[i] as usize..list.rev_start[i + 1] as usize]
-                    {
-                        let e = &list.entries[k as usize];
-                        fs = sub(fs, e.f);
-                        cs = add(cs, e.c);
-                    }
-                    if has_gas {
-                        let vol = p.volume(i);
-                        let slip = sub(gas.u[i], p.v[i]);
-                        let b = vol
-                            * drag.beta_per_solid(
-                                gas.eps[i],
-                                gas.rho[i],
-                                gas.mu,
-                                norm(slip),
-                                p.diameter[i],
-                            );
-                        fs = axpy(fs, b, slip);
-                        fs = axpy(fs, -vol, gas.grad_p[i]);
-                    }
-                    if damping > 0.0 {
-                        fs = axpy(fs, -damping * p.mass[i], p.v[i]);
-                    }
-                    *f = fs;
-                    *t = scale(cs, 0.5 * p.diameter[i]);
-                });
-        }
-        self.particles.force = force;
-        self.particles.torque = torque;
-        self.forces_valid = true;
         if max_ratio > MAX_OVERLAP_RATIO {
+            // Refuse before any particle moves.
+            self.particles.force = force;
+            self.particles.torque = torque;
+            self.forces_valid = false;
             let (a, b) = worst;
             let partner = if b >= WALL_KEY0 {
                 format!(
@@ -438,48 +437,135 @@ impl DemSolver {
                 100.0 * MAX_OVERLAP_RATIO
             )));
         }
-        Ok(())
+
+        // Phase B.
+        let escaped = {
+            let p = &mut self.particles;
+            let (mass, diameter, inv_mass, inv_inertia) =
+                (&p.mass, &p.diameter, &p.inv_mass, &p.inv_inertia);
+            let list = &self.list;
+            let gas = &self.gas;
+            let has_gas = !gas.u.is_empty();
+            let drag = self.params.drag;
+            let damping = self.params.damping;
+            let lim = 0.25 * self.params.skin * self.params.skin;
+            let x_ref = &list.x_ref;
+            p.x.par_chunks_mut(BLOCK)
+                .zip(p.v.par_chunks_mut(BLOCK))
+                .zip(p.w.par_chunks_mut(BLOCK))
+                .zip(force.par_chunks_mut(BLOCK))
+                .zip(torque.par_chunks_mut(BLOCK))
+                .enumerate()
+                .map(|(b, ((((xb, vb), wb), fb), tb))| {
+                    let i0 = b * BLOCK;
+                    let mut out = None;
+                    let mut moved = false;
+                    for k in 0..xb.len() {
+                        let i = i0 + k;
+                        let mut fs = fb[k];
+                        let mut cs = tb[k];
+                        for &e in
+                            &list.rev[list.rev_start[i] as usize..list.rev_start[i + 1] as usize]
+                        {
+                            let e = &list.entries[e as usize];
+                            fs = sub(fs, e.f);
+                            cs = add(cs, e.c);
+                        }
+                        if has_gas {
+                            let d = diameter[i];
+                            let vol = PI / 6.0 * d * d * d;
+                            let slip = sub(gas.u[i], vb[k]);
+                            let beta = vol
+                                * drag.beta_per_solid(
+                                    gas.eps[i],
+                                    gas.rho[i],
+                                    gas.mu,
+                                    norm(slip),
+                                    d,
+                                );
+                            fs = axpy(fs, beta, slip);
+                            fs = axpy(fs, -vol, gas.grad_p[i]);
+                        }
+                        if damping > 0.0 {
+                            fs = axpy(fs, -damping * mass[i], vb[k]);
+                        }
+                        let ts = scale(cs, 0.5 * diameter[i]);
+                        fb[k] = fs;
+                        tb[k] = ts;
+                        match after {
+                            After::Nothing => {}
+                            After::Kick(h) => {
+                                vb[k] = axpy(vb[k], h * inv_mass[i], fs);
+                                wb[k] = axpy(wb[k], h * inv_inertia[i], ts);
+                            }
+                            After::KickDrift(h) => {
+                                let v = axpy(vb[k], h * inv_mass[i], fs);
+                                vb[k] = v;
+                                wb[k] = axpy(wb[k], h * inv_inertia[i], ts);
+                                let x = axpy(xb[k], h, v);
+                                xb[k] = x;
+                                moved |= norm2(sub(x, x_ref[i])) > lim;
+                                if out.is_none()
+                                    && (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a]))
+                                {
+                                    out = Some(i);
+                                }
+                            }
+                        }
+                    }
+                    (out, moved)
+                })
+                .reduce(|| (None, false), |a, b| (a.0.or(b.0), a.1 | b.1))
+        };
+        let (escaped, moved) = escaped;
+        if matches!(after, After::KickDrift(_)) {
+            self.moved = Some(moved);
+        }
+        self.particles.force = force;
+        self.particles.torque = torque;
+        self.forces_valid = true;
+        Ok(escaped)
     }
 
-    /// v += F/m h, w += T/I h for every moving particle.
-    fn kick(&mut self, h: f64) {
+    /// The error for particle `i` that left the box.
+    fn escaped(&self, i: usize) -> DemError {
+        let x = self.particles.x[i];
+        DemError::Escaped(format!(
+            "t = {:.9} s: particle {} left the box at ({:.6e}, {:.6e}, {:.6e}) m",
+            self.time + self.params.dt,
+            self.particles.id[i],
+            x[0],
+            x[1],
+            x[2]
+        ))
+    }
+
+    /// v += F/m h, w += T/I h, then x += v dt for every particle (one pass); the first particle
+    /// outside the box, if any.
+    fn kick_drift(&mut self, h: f64, dt: f64) -> Option<usize> {
+        let size = self.params.size;
         let p = &mut self.particles;
         let (f, t, im, ii) = (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia);
-        p.v.par_iter_mut()
-            .zip(p.w.par_iter_mut())
+        p.x.par_chunks_mut(BLOCK)
+            .zip(p.v.par_chunks_mut(BLOCK))
+            .zip(p.w.par_chunks_mut(BLOCK))
             .enumerate()
-            .with_min_len(BLOCK)
-            .for_each(|(i, (v, w))| {
-                *v = axpy(*v, h * im[i], f[i]);
-                *w = axpy(*w, h * ii[i], t[i]);
-            });
-    }
-
-    /// x += v h, then check that every particle is still inside the box.
-    fn drift(&mut self, h: f64) -> Result<(), DemError> {
-        let p = &mut self.particles;
-        let v = &p.v;
-        p.x.par_iter_mut()
-            .enumerate()
-            .with_min_len(BLOCK)
-            .for_each(|(i, x)| *x = axpy(*x, h, v[i]));
-        let size = self.params.size;
-        let out =
-            p.x.par_iter()
-                .with_min_len(BLOCK)
-                .position_first(|x| (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a])));
-        if let Some(i) = out {
-            let x = p.x[i];
-            return Err(DemError::Escaped(format!(
-                "t = {:.9} s: particle {} left the box at ({:.6e}, {:.6e}, {:.6e}) m",
-                self.time + self.params.dt,
-                p.id[i],
-                x[0],
-                x[1],
-                x[2]
-            )));
-        }
-        Ok(())
+            .map(|(b, ((xb, vb), wb))| {
+                let mut out = None;
+                for k in 0..xb.len() {
+                    let i = b * BLOCK + k;
+                    let v = axpy(vb[k], h * im[i], f[i]);
+                    vb[k] = v;
+                    wb[k] = axpy(wb[k], h * ii[i], t[i]);
+                    let x = axpy(xb[k], dt, v);
+                    xb[k] = x;
+                    if out.is_none() && (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a])) {
+                        out = Some(i);
+                    }
+                }
+                out
+            })
+            .reduce(|| None, |a, b| a.or(b))
     }
 
     /// One DEM step of `params.dt`.
@@ -493,20 +579,20 @@ impl DemSolver {
         match self.params.integrator {
             Integrator::Euler => {
                 self.maybe_rebuild();
-                self.compute_forces()?;
-                self.kick(dt);
-                self.drift(dt)?;
+                if let Some(i) = self.forces_then(After::KickDrift(dt))? {
+                    return Err(self.escaped(i));
+                }
             }
             Integrator::VelocityVerlet => {
                 if !self.forces_valid {
                     self.maybe_rebuild();
                     self.compute_forces()?;
                 }
-                self.kick(0.5 * dt);
-                self.drift(dt)?;
+                if let Some(i) = self.kick_drift(0.5 * dt, dt) {
+                    return Err(self.escaped(i));
+                }
                 self.maybe_rebuild();
-                self.compute_forces()?;
-                self.kick(0.5 * dt);
+                self.forces_then(After::Kick(0.5 * dt))?;
             }
         }
         self.time += dt;
