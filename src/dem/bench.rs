@@ -204,7 +204,7 @@ pub fn contacts(s: &DemSolver) -> (f64, f64) {
             } else {
                 let w = (e.j - WALL_KEY0) as usize;
                 let a = w / 2;
-                let gap = if w % 2 == 0 {
+                let gap = if w.is_multiple_of(2) {
                     p.x[i][a]
                 } else {
                     size[a] - p.x[i][a]
