@@ -32,6 +32,7 @@ pub struct Stencil7 {
     pub off: [Vec<f64>; 3],
     pub rhs: Vec<f64>,
     inv_pivot: Vec<f64>,
+    factored: bool,
     r: Vec<f64>,
     z: Vec<f64>,
     d: Vec<f64>,
@@ -49,6 +50,7 @@ impl Stencil7 {
             off: [v(), v(), v()],
             rhs: v(),
             inv_pivot: v(),
+            factored: false,
             r: v(),
             z: v(),
             d: v(),
@@ -276,6 +278,19 @@ impl Stencil7 {
         rtol: f64,
         max_iter: usize,
     ) -> Result<SolveStats, String> {
+        self.solve_with(x, rtol, max_iter, true)
+    }
+
+    /// [`Stencil7::solve`], with `refactor = false` keeping the IC(0) factors of the last
+    /// factorised matrix as preconditioner (any SPD preconditioner keeps CG exact; a close
+    /// matrix keeps it effective). The first solve always factorises.
+    pub fn solve_with(
+        &mut self,
+        x: &mut [f64],
+        rtol: f64,
+        max_iter: usize,
+        refactor: bool,
+    ) -> Result<SolveStats, String> {
         let n = self.len();
         if n == 0 {
             return Ok(SolveStats {
@@ -284,7 +299,10 @@ impl Stencil7 {
                 converged: true,
             });
         }
-        self.factor()?;
+        if refactor || !self.factored {
+            self.factor()?;
+            self.factored = true;
+        }
         let mut r = std::mem::take(&mut self.r);
         let mut z = std::mem::take(&mut self.z);
         let mut d = std::mem::take(&mut self.d);

@@ -8,8 +8,11 @@
 //! `eps M_w/(R_g T dt^2) p - div(G grad p) = (eps rho)^n / dt^2 - div(F*) / dt`,
 //! `G = R eps / (R + dt beta)`, `F* = R M u* / (R + dt beta)`,
 //!
-//! solved by ICCG and iterated (R depends on p through the density) until
-//! `max |p^{k+1} - p^k| <= tolerance * max |p|`. For `constant_density` the density term is absent
+//! solved by ICCG and iterated (R depends on p through the density) from the extrapolation
+//! `2 p^n - p^{n-1}` until `max |p^{k+1} - p^k| <= tolerance * max |p|`, or until the a posteriori
+//! error bound of the contraction, `q/(1-q) max |p^{k+1} - p^k|` with the observed factor
+//! `q < 1/2`, is below it. Later loops reuse the first loop's IC(0) factors (the matrix changes
+//! only through the density, by about the relative pressure change). For `constant_density` the density term is absent
 //! (plain constraint) and one solve is exact. The new mass is then `(eps rho)^n - dt div F`,
 //! exactly conservative; the density follows from it.
 
@@ -110,6 +113,21 @@ impl GasSolver {
         for c in 0..lay.len {
             self.w.rho_k[c] = if gas { self.state.rho[c] } else { rho0 };
         }
+        // First iterate: p extrapolated from the last two levels (the loop's fixed point does
+        // not depend on it, only the number of loops). The ICCG warm start and the first
+        // density come from it.
+        {
+            let s = &mut self.state;
+            for cell in 0..lay.cells() {
+                let c = lay.padded(cell);
+                let pn = s.p[c];
+                let pe = 2.0 * pn - s.p_prev[c];
+                if gas && pe > 0.0 {
+                    s.p[c] = pe;
+                }
+                s.p_prev[c] = pn;
+            }
+        }
         if gas {
             for cell in 0..lay.cells() {
                 let c = lay.padded(cell);
@@ -124,6 +142,8 @@ impl GasSolver {
         let mut total_it = 0;
         let mut loops = 0;
         let mut change = f64::INFINITY;
+        let mut converged = false;
+        let mut prev_change = f64::INFINITY;
         let pin_value = self.state.p[lay.idx(1, 1, 1)];
         while loops < MAX_LOOPS {
             loops += 1;
@@ -183,7 +203,7 @@ impl GasSolver {
                 m.pin(0, pin_value);
             }
             let st = m
-                .solve(&mut w.xc, 1e-2 * self.tol, MAX_CG)
+                .solve_with(&mut w.xc, 1e-2 * self.tol, MAX_CG, loops == 1)
                 .map_err(|e| GasError::Scene(format!("pressure matrix: {e}")))?;
             total_it += st.iterations;
             stats.pressure = st;
@@ -222,14 +242,22 @@ impl GasSolver {
                 Normal::Velocity { rho, .. } => rho,
                 _ => v,
             });
-            if change <= self.tol {
+            // The loop is a contraction p_{k+1} = F(p_k) with observed factor q: the error of
+            // the iterate is at most q/(1-q) |p_k - p_{k-1}| (a posteriori bound). Stop when
+            // the correction or that error bound is below the tolerance; q is trusted only
+            // when clearly contracting.
+            let q = change / prev_change;
+            converged =
+                change <= self.tol || (loops > 1 && q < 0.5 && change * q / (1.0 - q) <= self.tol);
+            prev_change = change;
+            if converged {
                 break;
             }
         }
         stats.pressure.iterations = total_it;
         stats.pressure_loops = loops;
         stats.pressure_change = if gas { change } else { 0.0 };
-        if gas && change > self.tol {
+        if gas && !converged {
             return Err(GasError::PressureLoop {
                 iterations: loops,
                 change,

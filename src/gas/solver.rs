@@ -36,6 +36,9 @@ pub struct GasState {
     pub rho: Vec<f64>,
     /// Pressure \[Pa\].
     pub p: Vec<f64>,
+    /// Pressure of the step before (level n-1) \[Pa\]: the velocity-pressure loop starts
+    /// from the extrapolation `2 p^n - p^{n-1}`.
+    pub p_prev: Vec<f64>,
     /// Temperature \[K\].
     pub t: Vec<f64>,
     /// Face velocities u, v, w \[m/s\] (interstitial).
@@ -54,6 +57,7 @@ impl Clone for GasState {
             mass_prev: self.mass_prev.clone(),
             rho: self.rho.clone(),
             p: self.p.clone(),
+            p_prev: self.p_prev.clone(),
             t: self.t.clone(),
             u: self.u.clone(),
             flux: self.flux.clone(),
@@ -68,6 +72,7 @@ impl Clone for GasState {
         self.mass_prev.clone_from(&s.mass_prev);
         self.rho.clone_from(&s.rho);
         self.p.clone_from(&s.p);
+        self.p_prev.clone_from(&s.p_prev);
         self.t.clone_from(&s.t);
         for a in 0..3 {
             self.u[a].clone_from(&s.u[a]);
@@ -319,6 +324,7 @@ impl GasSolver {
             mass_prev: v(rho0),
             rho: v(rho0),
             p: v(g.pressure),
+            p_prev: v(g.pressure),
             t: v(t0),
             u: std::array::from_fn(|_| v(0.0)),
             flux: std::array::from_fn(|_| v(0.0)),
@@ -409,6 +415,7 @@ impl GasSolver {
                 dp += rho0 * self.gravity[a] * (xa - x_ref[a]);
             }
             self.state.p[c] = p_ref + dp;
+            self.state.p_prev[c] = p_ref + dp;
             let t = self.state.t[c];
             let rho = self.fluid.density(self.state.p[c], t);
             self.state.rho[c] = rho;
