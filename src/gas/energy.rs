@@ -111,8 +111,8 @@ impl GasSolver {
             });
         }
         let s = &mut self.state;
-        for cell in 0..lay.cells() {
-            s.t[lay.padded(cell)] = w.xc[cell];
+        for (cell, c) in lay.interior() {
+            s.t[c] = w.xc[cell];
         }
         let per = self.periodic;
         GasSolver::fill_scalar(&lay, per, &self.rules, &mut s.t, |r, t| {

@@ -45,6 +45,34 @@ impl Layout {
         let jk = cell / self.n[0];
         self.idx(i + 1, jk % self.n[1] + 1, jk / self.n[1] + 1)
     }
+    /// (grid-order cell number, padded index) of every interior cell, in grid order, without
+    /// the divisions of [`Layout::padded`].
+    #[inline]
+    pub fn interior(&self) -> Interior {
+        Interior {
+            cell: 0,
+            end: self.cells(),
+            c: self.idx(1, 1, 1),
+            i: 0,
+            j: 0,
+            nx: self.n[0],
+            ny: self.n[1],
+            px: self.p[0],
+        }
+    }
+    /// Padded indices of the ghost layer (every padded cell with a coordinate 0 or n + 1).
+    pub fn ghosts(&self) -> impl Iterator<Item = usize> {
+        let [px, py, pz] = self.p;
+        (0..pz).flat_map(move |k| {
+            (0..py).flat_map(move |j| {
+                let edge = k == 0 || k == pz - 1 || j == 0 || j == py - 1;
+                let b = px * (j + py * k);
+                (0..px)
+                    .filter(move |&i| edge || i == 0 || i == px - 1)
+                    .map(move |i| b + i)
+            })
+        })
+    }
     /// Padded coordinates of flat index `c`.
     #[inline]
     pub fn coords(&self, c: usize) -> [usize; 3] {
@@ -84,5 +112,63 @@ impl Layout {
         let tb = x[b].clamp(1, self.n[b]) - 1;
         let tc = x[c].clamp(1, self.n[c]) - 1;
         tb + self.n[b] * tc
+    }
+}
+
+/// Iterator of [`Layout::interior`].
+pub struct Interior {
+    cell: usize,
+    end: usize,
+    c: usize,
+    i: usize,
+    j: usize,
+    nx: usize,
+    ny: usize,
+    px: usize,
+}
+
+impl Iterator for Interior {
+    type Item = (usize, usize);
+    #[inline]
+    fn next(&mut self) -> Option<(usize, usize)> {
+        if self.cell == self.end {
+            return None;
+        }
+        let out = (self.cell, self.c);
+        self.cell += 1;
+        self.c += 1;
+        self.i += 1;
+        if self.i == self.nx {
+            // skip the two x ghosts; at the end of a layer the two y ghost rows
+            self.i = 0;
+            self.c += 2;
+            self.j += 1;
+            if self.j == self.ny {
+                self.j = 0;
+                self.c += 2 * self.px;
+            }
+        }
+        Some(out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn interior_and_ghosts_match_the_index_maps() {
+        let g = Grid::new([3, 2, 4], [0.3, 0.2, 0.4]);
+        let lay = Layout::new(&g);
+        let it: Vec<_> = lay.interior().collect();
+        let want: Vec<_> = (0..lay.cells()).map(|c| (c, lay.padded(c))).collect();
+        assert_eq!(it, want);
+        let ghosts: Vec<_> = lay.ghosts().collect();
+        let want: Vec<_> = (0..lay.len)
+            .filter(|&c| {
+                let x = lay.coords(c);
+                (0..3).any(|a| x[a] == 0 || x[a] == lay.n[a] + 1)
+            })
+            .collect();
+        assert_eq!(ghosts, want);
     }
 }

@@ -118,8 +118,7 @@ impl GasSolver {
         // density come from it.
         {
             let s = &mut self.state;
-            for cell in 0..lay.cells() {
-                let c = lay.padded(cell);
+            for (_, c) in lay.interior() {
                 let pn = s.p[c];
                 let pe = 2.0 * pn - s.p_prev[c];
                 if gas && pe > 0.0 {
@@ -129,8 +128,7 @@ impl GasSolver {
             }
         }
         if gas {
-            for cell in 0..lay.cells() {
-                let c = lay.padded(cell);
+            for (_, c) in lay.interior() {
                 self.w.rho_k[c] = self.fluid.density(self.state.p[c], self.state.t[c]);
             }
             let (per, rules) = (self.periodic, &self.rules);
@@ -218,8 +216,7 @@ impl GasSolver {
             let mut dmax: f64 = 0.0;
             let mut pmax: f64 = 0.0;
             let s = &mut self.state;
-            for cell in 0..lay.cells() {
-                let c = lay.padded(cell);
+            for (cell, c) in lay.interior() {
                 let pn = w.xc[cell];
                 dmax = dmax.max((pn - s.p[c]).abs());
                 pmax = pmax.max(pn.abs());
@@ -234,8 +231,7 @@ impl GasSolver {
             if !gas {
                 break;
             }
-            for cell in 0..lay.cells() {
-                let c = lay.padded(cell);
+            for (_, c) in lay.interior() {
                 w.rho_k[c] = self.fluid.density(s.p[c], s.t[c]);
             }
             GasSolver::fill_scalar(&lay, per, rules, &mut w.rho_k, |r, v| match r.normal {
@@ -298,8 +294,7 @@ impl GasSolver {
         }
         // continuity: new mass, density; mass_prev <- old mass (the weight of the new T)
         let s = &mut self.state;
-        for cell in 0..lay.cells() {
-            let c = lay.padded(cell);
+        for (_, c) in lay.interior() {
             let mut div = 0.0;
             for a in 0..3 {
                 div += (s.flux[a][c] - s.flux[a][c - lay.s[a]]) / lay.h[a];

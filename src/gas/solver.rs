@@ -583,19 +583,11 @@ impl GasSolver {
             }
         });
         // ghost mass = ghost eps * ghost rho
-        for c in 0..lay.len {
-            if Self::is_ghost(&lay, c) {
-                s.mass[c] = s.eps[c] * s.rho[c];
-                s.mass_prev[c] = s.mass[c];
-            }
+        for c in lay.ghosts() {
+            s.mass[c] = s.eps[c] * s.rho[c];
+            s.mass_prev[c] = s.mass[c];
         }
         Self::fill_velocity(&lay, per, &self.rules, &mut s.u);
-    }
-
-    #[inline]
-    pub(super) fn is_ghost(lay: &Layout, c: usize) -> bool {
-        let x = lay.coords(c);
-        (0..3).any(|a| x[a] == 0 || x[a] == lay.n[a] + 1)
     }
 
     /// Set the coupling inputs (validated; on error nothing changes).
@@ -634,8 +626,7 @@ impl GasSolver {
     fn step_inner(&mut self, dt: f64) -> Result<StepStats, GasError> {
         let lay = self.lay;
         // coupling inputs onto the padded grid
-        for cell in 0..lay.cells() {
-            let c = lay.padded(cell);
+        for (cell, c) in lay.interior() {
             self.w.eps[c] = self.input.porosity[cell];
             self.w.beta[c] = self.input.beta[cell];
             for a in 0..3 {
@@ -646,8 +637,7 @@ impl GasSolver {
         }
         if self.state.steps == 0 {
             // The first porosity field is the initial one, not a change of the gas volume.
-            for cell in 0..lay.cells() {
-                let c = lay.padded(cell);
+            for (_, c) in lay.interior() {
                 let e = self.w.eps[c];
                 self.state.eps[c] = e;
                 self.state.mass[c] = e * self.state.rho[c];
@@ -686,8 +676,7 @@ impl GasSolver {
     fn check_finite(&self) -> Result<(), GasError> {
         let lay = self.lay;
         let s = &self.state;
-        for cell in 0..lay.cells() {
-            let c = lay.padded(cell);
+        for (cell, c) in lay.interior() {
             let bad = [
                 ("T", s.t[c]),
                 ("p", s.p[c]),
