@@ -40,33 +40,47 @@ fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {
 }
 
 /// `hotbed bench overhead`: the same scene coupled through the FMUs and in process.
+///
+/// Both paths run single-threaded (RAYON_NUM_THREADS=1 unless set) and alternate, best of 3, so
+/// the CPU time compares the same work; wall time is printed beside it.
 pub fn overhead(scene: &str, t_end: f64) -> Result<(), String> {
+    if std::env::var("RAYON_NUM_THREADS").is_err() {
+        std::env::set_var("RAYON_NUM_THREADS", "1");
+    }
     let s = crate::presets::load(scene).map_err(|e| e.to_string())?;
     println!(
-        "FMI boundary cost on scene `{}`, {t_end} s simulated, scheme {}",
-        s.name, s.coupling.scheme
+        "FMI boundary cost on scene `{}`, {t_end} s simulated, scheme {}, RAYON_NUM_THREADS={}",
+        s.name,
+        s.coupling.scheme,
+        std::env::var("RAYON_NUM_THREADS").unwrap_or_default()
     );
-    let mut best = [f64::INFINITY; 2];
+    let mut best = [[f64::INFINITY; 2]; 2];
     let mut last: [Option<Frame>; 2] = [None, None];
     for rep in 0..3 {
         for (k, inproc) in [false, true].into_iter().enumerate() {
             let r = run_scene(&s, &opts(&format!("hotbed-overhead-{k}"), inproc, t_end))
                 .map_err(|e| e.to_string())?;
-            best[k] = best[k].min(r.wall_seconds);
+            let cpu = r.cpu_seconds;
+            best[k][0] = best[k][0].min(r.wall_seconds);
+            best[k][1] = best[k][1].min(cpu);
             last[k] = r.last;
             println!(
-                "  rep {rep}: {:<10} {:.3} s ({} macro steps)",
+                "  rep {rep}: {:<10} wall {:.3} s, cpu {:.2} s ({} macro steps)",
                 if inproc { "in-process" } else { "FMU" },
                 r.wall_seconds,
+                cpu,
                 r.steps
             );
         }
     }
     println!(
-        "best of 3: FMU {:.3} s, in-process {:.3} s, overhead {:+.2} %",
-        best[0],
-        best[1],
-        100.0 * (best[0] / best[1] - 1.0)
+        "best of 3: FMU wall {:.3} s / cpu {:.2} s; in-process wall {:.3} s / cpu {:.2} s",
+        best[0][0], best[0][1], best[1][0], best[1][1]
+    );
+    println!(
+        "FMI boundary overhead: {:+.2} % (cpu), {:+.2} % (wall)",
+        100.0 * (best[0][1] / best[1][1] - 1.0),
+        100.0 * (best[0][0] / best[1][0] - 1.0)
     );
     if let (Some(a), Some(b)) = (&last[0], &last[1]) {
         println!(

@@ -67,8 +67,21 @@ pub struct Record {
     /// Last exchanged fields at the end of the run.
     pub last: Option<Frame>,
     pub coupling_iterations: Vec<usize>,
+    /// Wall and CPU (user + system, all threads) time of the stepping loop \[s\].
     pub wall_seconds: f64,
+    pub cpu_seconds: f64,
     pub steps: usize,
+}
+
+/// CPU time (user + system) of this process so far \[s\], from /proc/self/stat (0 elsewhere).
+pub fn cpu_seconds() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // The fields after the command name (in parentheses, which may hold spaces).
+    let rest = stat.rsplit_once(')').map(|x| x.1).unwrap_or("");
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| f.get(i).and_then(|v| v.parse::<f64>().ok()).unwrap_or(0.0);
+    // utime and stime: fields 14 and 15 of the line, 12 and 13 after the name; 100 ticks/s.
+    (ticks(11) + ticks(12)) / 100.0
 }
 
 #[derive(Clone, Debug, Default)]
@@ -236,6 +249,7 @@ pub fn run_units(
     let mut snapshot_times: Vec<f64> = scene.output.snapshot_times.clone();
     snapshot_times.sort_by(f64::total_cmp);
     let start = std::time::Instant::now();
+    let cpu0 = cpu_seconds();
     rec.rows.push(probe.row(&mut sys, n_first as f64 * h)?);
     let mut checkpoint: Option<(usize, Vec<Vec<u8>>)> = None;
     let checkpoint_every = (n_steps / 20).max(1);
@@ -294,6 +308,7 @@ pub fn run_units(
     }
     bar.finish_and_clear();
     rec.wall_seconds = start.elapsed().as_secs_f64();
+    rec.cpu_seconds = cpu_seconds() - cpu0;
     rec.last = Some(probe.frame(&mut sys, n_steps as f64 * h)?);
     for u in sys.units.iter_mut() {
         u.terminate()?;
