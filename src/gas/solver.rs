@@ -623,6 +623,23 @@ impl GasSolver {
         r
     }
 
+    /// [`GasSolver::step`] without the per-step backup: on error the state is left partly
+    /// updated, and the caller restores its own saved state (the FMU keeps one per
+    /// communication step).
+    pub(super) fn step_unguarded(&mut self, dt: f64) -> Result<StepStats, GasError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(GasError::StepSize {
+                h: dt,
+                dt: self.dt_fluid,
+            });
+        }
+        let r = self.step_inner(dt);
+        if let Ok(st) = &r {
+            self.last = *st;
+        }
+        r
+    }
+
     fn step_inner(&mut self, dt: f64) -> Result<StepStats, GasError> {
         let lay = self.lay;
         // coupling inputs onto the padded grid

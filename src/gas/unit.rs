@@ -393,7 +393,8 @@ impl Unit for GasUnit {
         backup.clone_from(self.gas.state());
         let last = self.last;
         for _ in 0..n {
-            match self.gas.step(dt) {
+            // the unit's backup covers the whole communication step
+            match self.gas.step_unguarded(dt) {
                 Ok(st) => self.last = st,
                 Err(e) => {
                     let _ = self.gas.set_state(&backup);
