@@ -58,6 +58,14 @@ impl GasSolver {
                 }
             }
         }
+        // eps k_eff / k_f once per cell (ghosts included), in the cell scratch array
+        for (e, &x) in w.cell.iter_mut().zip(&w.eps) {
+            *e = eps_k_eff(x);
+        }
+        let ekf = &w.cell;
+        let cp_dt = cp / dt;
+        let inv_h = lay.h.map(|h| 1.0 / h);
+        let kf_h2 = lay.h.map(|h| kf / (h * h));
         let m = &mut w.cells;
         m.clear();
         let [nx, ny, nz] = lay.n;
@@ -67,15 +75,14 @@ impl GasSolver {
                     let c = lay.idx(i, j, k);
                     let r = (i - 1) + nx * ((j - 1) + ny * (k - 1));
                     let x = [i, j, k];
-                    let mut diag = s.mass[c] * cp / dt + w.hc[c];
-                    let mut rhs = s.mass_prev[c] * cp * s.t[c] / dt + w.hs[c];
+                    let ek = ekf[c];
+                    let mut diag = s.mass[c] * cp_dt + w.hc[c];
+                    let mut rhs = s.mass_prev[c] * cp_dt * s.t[c] + w.hs[c];
                     for a in 0..3 {
                         let sa = lay.s[a];
-                        let h2 = lay.h[a] * lay.h[a];
-                        rhs -= (w.face[a][c] - w.face[a][c - sa]) / lay.h[a];
-                        let ek = eps_k_eff(w.eps[c]);
+                        rhs -= (w.face[a][c] - w.face[a][c - sa]) * inv_h[a];
                         // +a face
-                        let khi = 0.5 * (ek + eps_k_eff(w.eps[c + sa])) * kf / h2;
+                        let khi = 0.5 * (ek + ekf[c + sa]) * kf_h2[a];
                         if x[a] < lay.n[a] || self.periodic[a] {
                             m.couple(r, x[a] - 1, a, khi);
                         } else {
@@ -84,7 +91,7 @@ impl GasSolver {
                             rhs += khi * g.c;
                         }
                         if x[a] == 1 && !self.periodic[a] {
-                            let klo = 0.5 * (ek + eps_k_eff(w.eps[c - sa])) * kf / h2;
+                            let klo = 0.5 * (ek + ekf[c - sa]) * kf_h2[a];
                             let g = self.rules[2 * a][lay.face_cell(a, x)].temperature;
                             diag += klo * (1.0 - g.a);
                             rhs += klo * g.c;

@@ -37,6 +37,10 @@ impl GasSolver {
         }
         GasSolver::fill_scalar(&lay, self.periodic, &self.rules, &mut w.cell, |_, v| v);
         let mut out = [None; 3];
+        // multiplications instead of divisions in the face loops
+        let inv_dt = 1.0 / dt;
+        let inv_h = lay.h.map(|h| 1.0 / h);
+        let inv_h2 = lay.h.map(|h| 1.0 / (h * h));
         for a in 0..3 {
             let sa = lay.s[a];
             let na = lay.n[a];
@@ -87,12 +91,11 @@ impl GasSolver {
                         let r = (x[0] - 1) + d[0] * ((x[1] - 1) + d[1] * (x[2] - 1));
                         let (cl, cr) = (i, i + sa);
                         let mf = 0.5 * (s.mass[cl] + s.mass[cr]);
-                        let mut diag = mf / dt;
-                        let mut rhs = mf * u[i] / dt
+                        let mut diag = mf * inv_dt;
+                        let mut rhs = mf * u[i] * inv_dt
                             + 0.5 * (w.alpha[a][cl] + w.alpha[a][cr])
                             + mf * self.gravity[a];
                         // --- convection along a (through the cell centres L and R)
-                        let ha = lay.h[a];
                         let top = if per_a { na + 1 } else { na };
                         let f_r = 0.5 * (s.flux[a][i] + s.flux[a][i + sa]);
                         let v_r = face_value(
@@ -110,9 +113,9 @@ impl GasSolver {
                             u[i],
                             Some(u[i + sa]),
                         );
-                        rhs -= (f_r * v_r - f_l * v_l) / ha;
+                        rhs -= (f_r * v_r - f_l * v_l) * inv_h[a];
                         // --- viscous along a: coupling through cell R, boundary neighbours known
-                        let kr = 2.0 * mu * s.eps[cr] / (ha * ha);
+                        let kr = 2.0 * mu * s.eps[cr] * inv_h2[a];
                         if xa < hi_a || per_a {
                             m.couple(r, xa - 1, a, kr);
                         } else {
@@ -120,16 +123,15 @@ impl GasSolver {
                             rhs += kr * w.ustar[a][i + sa];
                         }
                         if xa == 1 && !per_a {
-                            let kl = 2.0 * mu * s.eps[cl] / (ha * ha);
+                            let kl = 2.0 * mu * s.eps[cl] * inv_h2[a];
                             diag += kl;
                             rhs += kl * w.ustar[a][i - sa];
                         }
                         // -2/3 d_a(eps mu div u)
-                        rhs -= 2.0 / 3.0 * (w.cell[cr] - w.cell[cl]) / ha;
+                        rhs -= 2.0 / 3.0 * (w.cell[cr] - w.cell[cl]) * inv_h[a];
                         // --- tangential directions
                         for t in [b, c] {
                             let st = lay.s[t];
-                            let ht = lay.h[t];
                             let xt = x[t];
                             let nt = lay.n[t];
                             let emu_hi = 0.25
@@ -155,14 +157,14 @@ impl GasSolver {
                                 u[i],
                                 Some(u[i + st]),
                             );
-                            rhs -= (fe_hi * ve_hi - fe_lo * ve_lo) / ht;
+                            rhs -= (fe_hi * ve_hi - fe_lo * ve_lo) * inv_h[t];
                             // explicit cross term d_t(eps mu d_a u_t)
                             let ut = &s.u[t];
                             rhs += (emu_hi * (ut[cr] - ut[cl])
                                 - emu_lo * (ut[cr - st] - ut[cl - st]))
-                                / (ha * ht);
+                                * (inv_h[a] * inv_h[t]);
                             // implicit d_t(eps mu d_t u_a)
-                            let khi = emu_hi / (ht * ht);
+                            let khi = emu_hi * inv_h2[t];
                             if xt < nt || self.periodic[t] {
                                 m.couple(r, xt - 1, t, khi);
                             } else {
@@ -171,7 +173,7 @@ impl GasSolver {
                                 rhs += khi * g.c;
                             }
                             if xt == 1 && !self.periodic[t] {
-                                let klo = emu_lo / (ht * ht);
+                                let klo = emu_lo * inv_h2[t];
                                 let g = self.rules[2 * t][lay.face_cell(t, x)].velocity[a];
                                 diag += klo * (1.0 - g.a);
                                 rhs += klo * g.c;

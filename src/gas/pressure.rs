@@ -143,6 +143,8 @@ impl GasSolver {
         let mut converged = false;
         let mut prev_change = f64::INFINITY;
         let pin_value = self.state.p[lay.idx(1, 1, 1)];
+        let inv_hdt = lay.h.map(|h| 1.0 / (h * dt));
+        let inv_h2 = lay.h.map(|h| 1.0 / (h * h));
         while loops < MAX_LOOPS {
             loops += 1;
             self.face_coefficients(dt);
@@ -167,9 +169,8 @@ impl GasSolver {
                         };
                         for a in 0..3 {
                             let sa = lay.s[a];
-                            rhs -= (w.fs[a][c] - w.fs[a][c - sa]) / (lay.h[a] * dt);
-                            let h2 = lay.h[a] * lay.h[a];
-                            let ghi = w.g[a][c] / h2;
+                            rhs -= (w.fs[a][c] - w.fs[a][c - sa]) * inv_hdt[a];
+                            let ghi = w.g[a][c] * inv_h2[a];
                             if x[a] < lay.n[a] || self.periodic[a] {
                                 m.couple(r, x[a] - 1, a, ghi);
                             } else if ghi > 0.0 {
@@ -178,7 +179,7 @@ impl GasSolver {
                                 rhs += ghi * s.p[c + sa];
                             }
                             if x[a] == 1 && !self.periodic[a] {
-                                let glo = w.g[a][c - sa] / h2;
+                                let glo = w.g[a][c - sa] * inv_h2[a];
                                 if glo > 0.0 {
                                     diag += glo;
                                     rhs += glo * s.p[c - sa];
