@@ -106,19 +106,19 @@ fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `hotbed bench coupling`: each scheme at several macro steps against a tight reference
-/// (iterative coupling at the fluid step with tolerance 1e-10).
+/// (iterative coupling at the fluid step, tolerance 1e-8, at most 20 iterations).
 pub fn coupling_study(scene: &str, t_end: f64) -> Result<(), String> {
     let mut s = crate::presets::load(scene).map_err(|e| e.to_string())?;
     let dt = s.time.dt_fluid;
     let mut reference = s.clone();
-    reference.coupling.tolerance = 1e-10;
-    reference.coupling.max_iterations = 30;
+    reference.coupling.tolerance = 1e-8;
+    reference.coupling.max_iterations = 20;
     let mut o = opts("hotbed-coupling-ref", true, t_end);
     o.scheme = Some("iterative".into());
     o.macro_step = Some(dt);
     let r = run_scene(&reference, &o).map_err(|e| e.to_string())?;
     let rf = r.last.ok_or("reference run recorded nothing")?;
-    println!("coupling study on `{}` to t = {t_end} s; reference: iterative, h = dt_fluid = {dt} s, tol 1e-10 ({:.2} s)", s.name, r.wall_seconds);
+    println!("coupling study on `{}` to t = {t_end} s; reference: iterative, h = dt_fluid = {dt} s, tol 1e-8, at most 20 iterations ({:.2} s)", s.name, r.wall_seconds);
     println!(
         "{:<26} {:>10} {:>12} {:>12} {:>9} {:>8}",
         "scheme", "h [s]", "err T_gas", "err eps", "time [s]", "iters"
@@ -131,7 +131,7 @@ pub fn coupling_study(scene: &str, t_end: f64) -> Result<(), String> {
     ] {
         for m in [1usize, 2, 4, 8] {
             let h = dt * m as f64;
-            s.coupling.tolerance = 1e-6;
+            s.coupling.tolerance = 1e-5;
             let mut o = opts("hotbed-coupling-run", true, t_end);
             o.scheme = Some(scheme.into());
             o.macro_step = Some(h);

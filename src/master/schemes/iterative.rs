@@ -114,11 +114,15 @@ impl Scheme for Iterative {
                         }
                     }
                     if den > 0.0 {
-                        omega = (-omega * num / den).clamp(-w0.abs().max(1.0), 1.0);
-                        if omega.abs() < 1e-3 {
-                            omega = w0;
-                        }
+                        omega = -omega * num / den;
                     }
+                    // Keep 0 < omega <= 1: the update is then a convex combination of the last
+                    // guess and the last output, so bounds that both respect (beta >= 0,
+                    // 0 < porosity <= 1, T > 0) hold for the relaxed values too.
+                    if !(omega > 1e-3) {
+                        omega = w0;
+                    }
+                    omega = omega.min(1.0);
                 }
                 for ((xv, rv), sc) in x.iter_mut().zip(&r).zip(&scales) {
                     for (xi, ri) in xv.iter_mut().zip(rv) {
