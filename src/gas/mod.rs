@@ -13,8 +13,9 @@
 //! 2. intermediate velocity `u*` (Eqs. 16-17): implicit diagonal viscous operator, explicit TVD
 //!    momentum convection, explicit viscous remainder, `alpha` and gravity;
 //! 3. the velocity-pressure loop (Eqs. 19-20) with the ideal-gas density term and the drag
-//!    `beta` implicit (denominator `eps rho + dt beta`), until the pressure change is below the
-//!    scene tolerance.
+//!    `beta` implicit (denominator `eps rho + dt beta`), from the extrapolated pressure until the
+//!    pressure change, or the contraction's a posteriori error bound, is below the scene
+//!    tolerance (see [`pressure`]).
 //!
 //! All symmetric positive-definite systems are solved with ICCG on the 7-point stencil
 //! ([`iccg`]); every solve reports a [`SolveStats`].
