@@ -132,7 +132,8 @@ pub struct Gas {
     /// Gravity vector \[m/s2\].
     #[serde(default = "earth")]
     pub gravity: [f64; 3],
-    /// Pressure-velocity loop: relative tolerance on the pressure correction.
+    /// Pressure-velocity loop: relative tolerance on the pressure (the loop stops when the last
+    /// correction, or its fixed-point error bound, is below it; see `gas::solver`).
     #[serde(default = "tol_default")]
     pub tolerance: f64,
     /// Boundaries, one per box face.

@@ -119,7 +119,7 @@ impl Scheme for Iterative {
                     // Keep 0 < omega <= 1: the update is then a convex combination of the last
                     // guess and the last output, so bounds that both respect (beta >= 0,
                     // 0 < porosity <= 1, T > 0) hold for the relaxed values too.
-                    if !(omega > 1e-3) {
+                    if omega.is_nan() || omega <= 1e-3 {
                         omega = w0;
                     }
                     omega = omega.min(1.0);
