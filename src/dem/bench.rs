@@ -194,15 +194,15 @@ pub fn contacts(s: &DemSolver) -> (f64, f64) {
     let (mut pairs, mut walls) = (0usize, 0usize);
     for i in 0..p.len() {
         let ri = 0.5 * p.diameter[i];
-        for e in &s.list.entries[s.list.start[i] as usize..s.list.start[i + 1] as usize] {
-            if e.j < WALL_KEY0 {
-                let j = e.j as usize;
+        for &jj in &s.list.j[s.list.start[i] as usize..s.list.start[i + 1] as usize] {
+            if jj < WALL_KEY0 {
+                let j = jj as usize;
                 let rs = ri + 0.5 * p.diameter[j];
                 if norm2(sub(p.x[j], p.x[i])) < rs * rs {
                     pairs += 1;
                 }
             } else {
-                let w = (e.j - WALL_KEY0) as usize;
+                let w = (jj - WALL_KEY0) as usize;
                 let a = w / 2;
                 let gap = if w.is_multiple_of(2) {
                     p.x[i][a]

@@ -20,26 +20,30 @@ use serde::{Deserialize, Serialize};
 /// Key of wall `w` (0..6: x_min, x_max, y_min, y_max, z_min, z_max); larger than every id.
 pub const WALL_KEY0: u32 = u32::MAX - 6;
 
-/// One particle-partner pair in the list.
+/// Force of one list entry on its particle i (last evaluation), both halves together so that the
+/// reverse gather reads one 48-byte record per entry.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Entry {
-    /// Partner index in the current order (a wall: `WALL_KEY0 + w`).
-    pub j: u32,
-    /// Partner id (a wall: `WALL_KEY0 + w`), the history key.
-    pub key: u32,
-    /// Tangential spring xi \[m\].
-    pub xi: V3,
-    /// Contact force on particle i \[N\] (last evaluation).
+pub struct PairForce {
+    /// Contact force on particle i \[N\] (its partner gets -f).
     pub f: V3,
     /// n x F_t \[N\]: the torque on i is r_i c and on j r_j c.
     pub c: V3,
 }
 
+/// The neighbour (contact) list as structure of arrays, one element per particle-partner pair:
+/// the force loop streams `j` and `xi`, the gather reads `force` only.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct NeighbourList {
-    /// Entries of particle i: `entries[start[i] .. start[i+1]]`.
+    /// Entries of particle i: `start[i] .. start[i+1]`.
     pub start: Vec<u32>,
-    pub entries: Vec<Entry>,
+    /// Partner index in the current order (a wall: `WALL_KEY0 + w`).
+    pub j: Vec<u32>,
+    /// Partner id (a wall: `WALL_KEY0 + w`), the history key.
+    pub key: Vec<u32>,
+    /// Tangential spring xi \[m\] (zero while not in contact).
+    pub xi: Vec<V3>,
+    /// Contact force and torque factor on i (zero while not in contact).
+    pub force: Vec<PairForce>,
     /// Entries in which particle j is the partner: `rev[rev_start[j] .. rev_start[j+1]]`.
     pub rev_start: Vec<u32>,
     pub rev: Vec<u32>,
@@ -63,20 +67,20 @@ pub struct SearchBox {
 /// Particles per parallel work item (fixed, so results never depend on the thread count).
 pub const BLOCK: usize = 512;
 
-impl Entry {
-    /// No contact: history and forces reset, partner kept.
-    #[inline(always)]
-    pub fn clear(&mut self) {
-        self.xi = [0.0; 3];
-        self.f = [0.0; 3];
-        self.c = [0.0; 3];
-    }
-}
-
 impl NeighbourList {
+    /// Number of entries.
+    pub fn len(&self) -> usize {
+        self.j.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.j.is_empty()
+    }
+
     pub fn bytes(&self) -> usize {
         self.start.capacity() * 4
-            + self.entries.capacity() * std::mem::size_of::<Entry>()
+            + (self.j.capacity() + self.key.capacity()) * 4
+            + self.xi.capacity() * 24
+            + self.force.capacity() * std::mem::size_of::<PairForce>()
             + self.rev_start.capacity() * 4
             + self.rev.capacity() * 4
             + self.x_ref.capacity() * 24
@@ -126,12 +130,14 @@ impl NeighbourList {
         let old = std::mem::take(self);
 
         let p: &Particles = p;
-        let blocks: Vec<(Vec<Entry>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
+        // Per block: (partner, key, xi) of its entries and the entry count of each particle.
+        type Cand = (u32, u32, V3);
+        let blocks: Vec<(Vec<Cand>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|blk| {
                 let mut out = Vec::new();
                 let mut counts = Vec::with_capacity(BLOCK);
-                let mut cand: Vec<Entry> = Vec::new();
+                let mut cand: Vec<Cand> = Vec::new();
                 for i in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
                     cand.clear();
                     let xi = p.x[i];
@@ -151,11 +157,7 @@ impl NeighbourList {
                                 }
                                 let cut = ri + 0.5 * p.diameter[j] + g.skin;
                                 if norm2(sub(p.x[j], xi)) < cut * cut {
-                                    cand.push(Entry {
-                                        j: j as u32,
-                                        key: p.id[j],
-                                        ..Entry::default()
-                                    });
+                                    cand.push((j as u32, p.id[j], [0.0; 3]));
                                 }
                             }
                         }
@@ -164,34 +166,27 @@ impl NeighbourList {
                         for a in 0..3 {
                             if xi[a] - ri < g.skin {
                                 let w = WALL_KEY0 + 2 * a as u32;
-                                cand.push(Entry {
-                                    j: w,
-                                    key: w,
-                                    ..Entry::default()
-                                });
+                                cand.push((w, w, [0.0; 3]));
                             }
                             if g.size[a] - xi[a] - ri < g.skin {
                                 let w = WALL_KEY0 + 2 * a as u32 + 1;
-                                cand.push(Entry {
-                                    j: w,
-                                    key: w,
-                                    ..Entry::default()
-                                });
+                                cand.push((w, w, [0.0; 3]));
                             }
                         }
                     }
-                    cand.sort_unstable_by_key(|e| e.key);
+                    cand.sort_unstable_by_key(|e| e.1);
                     // Merge with the particle's old (sorted) entries to keep the history.
                     let o = perm[i] as usize;
                     if o + 1 < old.start.len() {
-                        let olds = &old.entries[old.start[o] as usize..old.start[o + 1] as usize];
+                        let (o0, o1) = (old.start[o] as usize, old.start[o + 1] as usize);
+                        let (okey, oxi) = (&old.key[o0..o1], &old.xi[o0..o1]);
                         let mut k = 0;
                         for c in cand.iter_mut() {
-                            while k < olds.len() && olds[k].key < c.key {
+                            while k < okey.len() && okey[k] < c.1 {
                                 k += 1;
                             }
-                            if k < olds.len() && olds[k].key == c.key {
-                                c.xi = olds[k].xi;
+                            if k < okey.len() && okey[k] == c.1 {
+                                c.2 = oxi[k];
                             }
                         }
                     }
@@ -205,18 +200,24 @@ impl NeighbourList {
         let mut start = Vec::with_capacity(n + 1);
         start.push(0u32);
         let total: usize = blocks.iter().map(|b| b.0.len()).sum();
-        let mut entries = Vec::with_capacity(total);
+        let mut js = Vec::with_capacity(total);
+        let mut keys = Vec::with_capacity(total);
+        let mut xis = Vec::with_capacity(total);
         for (e, c) in blocks {
             for k in c {
                 start.push(start.last().unwrap() + k);
             }
-            entries.extend_from_slice(&e);
+            for (j, key, xi) in e {
+                js.push(j);
+                keys.push(key);
+                xis.push(xi);
+            }
         }
         // Reverse index, in entry order (deterministic).
         let mut rev_start = vec![0u32; n + 1];
-        for e in &entries {
-            if e.j < WALL_KEY0 {
-                rev_start[e.j as usize + 1] += 1;
+        for &j in &js {
+            if j < WALL_KEY0 {
+                rev_start[j as usize + 1] += 1;
             }
         }
         for j in 0..n {
@@ -224,15 +225,18 @@ impl NeighbourList {
         }
         let mut fill = rev_start.clone();
         let mut rev = vec![0u32; rev_start[n] as usize];
-        for (k, e) in entries.iter().enumerate() {
-            if e.j < WALL_KEY0 {
-                rev[fill[e.j as usize] as usize] = k as u32;
-                fill[e.j as usize] += 1;
+        for (k, &j) in js.iter().enumerate() {
+            if j < WALL_KEY0 {
+                rev[fill[j as usize] as usize] = k as u32;
+                fill[j as usize] += 1;
             }
         }
         *self = NeighbourList {
             start,
-            entries,
+            force: vec![PairForce::default(); total],
+            j: js,
+            key: keys,
+            xi: xis,
             rev_start,
             rev,
             x_ref: p.x.clone(),

@@ -19,7 +19,7 @@ use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
 use super::drag::DragModel;
 use super::heat::{effective_rate, gunn_nusselt};
 use super::linear_spring::LinearSpringDashpot;
-use super::neighbour::{Entry, NeighbourList, SearchBox, BLOCK, WALL_KEY0};
+use super::neighbour::{NeighbourList, PairForce, SearchBox, BLOCK, WALL_KEY0};
 use super::particles::Particles;
 use super::vec3::*;
 use super::DemError;
@@ -27,6 +27,20 @@ use crate::scene::{Integrator, Scene};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+
+/// `rest` cut into the entry ranges of the work blocks of [`BLOCK`] particles (`start`: list starts).
+fn split_blocks<'a, T>(mut rest: &'a mut [T], start: &[u32], n: usize) -> Vec<&'a mut [T]> {
+    let nblk = n.div_ceil(BLOCK);
+    let mut out = Vec::with_capacity(nblk);
+    for b in 0..nblk {
+        let lo = start[b * BLOCK] as usize;
+        let hi = start[((b + 1) * BLOCK).min(n)] as usize;
+        let (a, r) = std::mem::take(&mut rest).split_at_mut(hi - lo);
+        out.push(a);
+        rest = r;
+    }
+    out
+}
 
 /// What the force pass does to each particle once its force is known.
 #[derive(Clone, Copy, Debug)]
@@ -299,50 +313,90 @@ impl DemSolver {
         let g = self.params.gravity;
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
-        let nblk = n.div_ceil(BLOCK);
         let worst3 = {
             let p = &self.particles;
-            let start = &self.list.start;
-            let mut blocks: Vec<(usize, &mut [Entry])> = Vec::with_capacity(nblk);
-            let mut rest: &mut [Entry] = &mut self.list.entries;
-            for b in 0..nblk {
-                let lo = start[b * BLOCK] as usize;
-                let hi = start[((b + 1) * BLOCK).min(n)] as usize;
-                let (a, r) = rest.split_at_mut(hi - lo);
-                blocks.push((b, a));
-                rest = r;
-            }
-            blocks
+            let list = &mut self.list;
+            let start = &list.start;
+            let (js, keys) = (&list.j, &list.key);
+            let xi_blocks = split_blocks(&mut list.xi, start, n);
+            let pf_blocks = split_blocks(&mut list.force, start, n);
+            xi_blocks
                 .into_par_iter()
+                .zip(pf_blocks)
                 .zip(force.par_chunks_mut(BLOCK))
                 .zip(torque.par_chunks_mut(BLOCK))
-                .map(|(((b, ent), fb), tb)| {
+                .enumerate()
+                .map(|(b, (((xib, pfb), fb), tb))| {
                     let mut worst = (0.0f64, u32::MAX, u32::MAX);
                     let base = start[b * BLOCK] as usize;
                     let i0 = b * BLOCK;
                     // (1/m_i + 1/m_j, m_eff, pair constants) of the last contact.
                     let mut memo = (f64::NAN, 0.0, law.pair(1.0));
-                    for i in i0..((b + 1) * BLOCK).min(n) {
-                        let es = &mut ent[start[i] as usize - base..start[i + 1] as usize - base];
+                    // The force loop runs in stages over all contacts of the block, so that the
+                    // sqrt and divisions of independent contacts overlap (one contact is a long
+                    // chain of them); the arithmetic of each contact and the order of every sum
+                    // are those of a contact-by-contact loop.
+                    let i1 = ((b + 1) * BLOCK).min(n);
+                    // Stage 1: the touching entries (block-local), per particle in entry order,
+                    // found without a branch on it (about half of the entries within the skin
+                    // do not touch); the others lose history and force.
+                    let mut ck = vec![0u32; xib.len()];
+                    let mut cstart = Vec::with_capacity(i1 - i0 + 1);
+                    let mut nc = 0;
+                    for i in i0..i1 {
+                        cstart.push(nc);
+                        let (s, e) = (start[i] as usize - base, start[i + 1] as usize - base);
+                        let xi = p.x[i];
+                        let ri = 0.5 * p.diameter[i];
+                        let ents = js[base + s..base + e]
+                            .iter()
+                            .zip(&mut xib[s..e])
+                            .zip(&mut pfb[s..e]);
+                        for (k, ((&jj, h), pf)) in (s..e).zip(ents) {
+                            let touch = if jj < WALL_KEY0 {
+                                let j = jj as usize;
+                                let rs = ri + 0.5 * p.diameter[j];
+                                norm2(sub(p.x[j], xi)) < rs * rs
+                            } else {
+                                let w = (jj - WALL_KEY0) as usize;
+                                let a = w / 2;
+                                let gap = if w.is_multiple_of(2) {
+                                    xi[a]
+                                } else {
+                                    size[a] - xi[a]
+                                };
+                                gap < ri
+                            };
+                            // All ones if touching, else zero: keeps or clears xi bit-exactly
+                            // (black_box: LLVM would turn the mask back into a branch).
+                            let mask = std::hint::black_box((touch as u64).wrapping_neg());
+                            for x in h.iter_mut() {
+                                *x = f64::from_bits(x.to_bits() & mask);
+                            }
+                            // Field by field: a whole-struct store goes through the stack.
+                            pf.f = [0.0; 3];
+                            pf.c = [0.0; 3];
+                            ck[nc] = k as u32;
+                            nc += touch as usize;
+                        }
+                    }
+                    cstart.push(nc);
+                    // Stage 2: contact geometry (normal, overlap, relative contact velocity).
+                    let mut geo: Vec<(V3, f64, V3, f64, f64)> = Vec::with_capacity(nc);
+                    for i in i0..i1 {
                         let xi = p.x[i];
                         let vi = p.v[i];
                         let wi = p.w[i];
                         let ri = 0.5 * p.diameter[i];
                         let inv_i = p.inv_mass[i];
-                        let mut fs = scale(g, p.mass[i]);
-                        let mut cs = [0.0; 3];
-                        for e in es.iter_mut() {
-                            let (nrm, overlap, vrel, inv_sum, d_min) = if e.j < WALL_KEY0 {
-                                let j = e.j as usize;
+                        for &k in &ck[cstart[i - i0]..cstart[i - i0 + 1]] {
+                            let jj = js[base + k as usize];
+                            geo.push(if jj < WALL_KEY0 {
+                                let j = jj as usize;
                                 let dvec = sub(p.x[j], xi);
                                 let rj = 0.5 * p.diameter[j];
                                 let rs = ri + rj;
-                                let dist2 = norm2(dvec);
-                                if dist2 >= rs * rs {
-                                    e.clear();
-                                    continue;
-                                }
-                                let dist = dist2.sqrt();
+                                let dist = norm2(dvec).sqrt();
                                 let nrm = scale(dvec, 1.0 / dist);
                                 let rw = axpy(scale(wi, ri), rj, p.w[j]);
                                 let vrel = add(sub(vi, p.v[j]), cross(rw, nrm));
@@ -354,45 +408,62 @@ impl DemSolver {
                                     2.0 * ri.min(rj),
                                 )
                             } else {
-                                let w = (e.j - WALL_KEY0) as usize;
+                                let w = (jj - WALL_KEY0) as usize;
                                 let a = w / 2;
                                 let (gap, sign) = if w.is_multiple_of(2) {
                                     (xi[a], -1.0)
                                 } else {
                                     (size[a] - xi[a], 1.0)
                                 };
-                                if gap >= ri {
-                                    e.clear();
-                                    continue;
-                                }
                                 let mut nrm = [0.0; 3];
                                 nrm[a] = sign;
                                 let rw = scale(wi, ri);
                                 let vrel = add(vi, cross(rw, nrm));
                                 (nrm, ri - gap, vrel, inv_i, 2.0 * ri)
-                            };
-                            if inv_sum != memo.0 {
-                                let m_eff = 1.0 / inv_sum;
-                                memo = (inv_sum, m_eff, law.pair(m_eff));
-                            }
-                            let v_n = dot(vrel, nrm);
-                            let v_t = axpy(vrel, -v_n, nrm);
-                            let c = ContactInput {
-                                overlap,
-                                v_n,
-                                v_t,
-                                n: nrm,
-                                m_eff: memo.1,
-                                dt,
-                            };
-                            let (f_n, f_t) = law.force_pair(&c, &memo.2, &mut e.xi);
-                            e.f = axpy(f_t, -f_n, nrm);
-                            e.c = cross(nrm, f_t);
-                            fs = add(fs, e.f);
-                            cs = add(cs, e.c);
-                            let ratio = overlap / d_min;
-                            if ratio > worst.0 {
-                                worst = (ratio, p.id[i], e.key);
+                            });
+                        }
+                    }
+                    // Stage 3: the contact law.
+                    for (&k, &(nrm, overlap, vrel, inv_sum, _)) in ck[..nc].iter().zip(&geo) {
+                        let k = k as usize;
+                        if inv_sum != memo.0 {
+                            let m_eff = 1.0 / inv_sum;
+                            memo = (inv_sum, m_eff, law.pair(m_eff));
+                        }
+                        let v_n = dot(vrel, nrm);
+                        let v_t = axpy(vrel, -v_n, nrm);
+                        let c = ContactInput {
+                            overlap,
+                            v_n,
+                            v_t,
+                            n: nrm,
+                            m_eff: memo.1,
+                            dt,
+                        };
+                        let (f_n, f_t) = law.force_pair(&c, &memo.2, &mut xib[k]);
+                        pfb[k] = PairForce {
+                            f: axpy(f_t, -f_n, nrm),
+                            c: cross(nrm, f_t),
+                        };
+                    }
+                    // Stage 4: per particle, gravity then its contacts in entry order.
+                    for i in i0..i1 {
+                        let mut fs = scale(g, p.mass[i]);
+                        let mut cs = [0.0; 3];
+                        for c in cstart[i - i0]..cstart[i - i0 + 1] {
+                            let k = ck[c] as usize;
+                            let pf = &pfb[k];
+                            fs = add(fs, pf.f);
+                            cs = add(cs, pf.c);
+                            // The division (the divider is the busiest unit of this loop)
+                            // only near a new maximum: overlap/d > worst implies, with
+                            // correctly rounded operations, overlap > worst d (1 - 1e-12).
+                            let (overlap, d_min) = (geo[c].1, geo[c].4);
+                            if overlap > worst.0 * d_min * (1.0 - 1e-12) {
+                                let ratio = overlap / d_min;
+                                if ratio > worst.0 {
+                                    worst = (ratio, p.id[i], keys[base + k]);
+                                }
                             }
                         }
                         fb[i - i0] = fs;
@@ -467,9 +538,9 @@ impl DemSolver {
                         for &e in
                             &list.rev[list.rev_start[i] as usize..list.rev_start[i + 1] as usize]
                         {
-                            let e = &list.entries[e as usize];
-                            fs = sub(fs, e.f);
-                            cs = add(cs, e.c);
+                            let pf = &list.force[e as usize];
+                            fs = sub(fs, pf.f);
+                            cs = add(cs, pf.c);
                         }
                         if has_gas {
                             let d = diameter[i];
@@ -750,10 +821,10 @@ impl DemSolver {
     /// Force exerted by the particles on each wall \[N\] (x_min, x_max, y_min, y_max, z_min, z_max).
     pub fn wall_forces(&self) -> [V3; 6] {
         let mut out = [[0.0; 3]; 6];
-        for e in &self.list.entries {
-            if e.j >= WALL_KEY0 {
-                let w = (e.j - WALL_KEY0) as usize;
-                out[w] = sub(out[w], e.f);
+        for (&j, pf) in self.list.j.iter().zip(&self.list.force) {
+            if j >= WALL_KEY0 {
+                let w = (j - WALL_KEY0) as usize;
+                out[w] = sub(out[w], pf.f);
             }
         }
         out
