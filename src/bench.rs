@@ -42,7 +42,8 @@ fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {
 /// `hotbed bench overhead`: the same scene coupled through the FMUs and in process.
 ///
 /// Both paths run single-threaded (RAYON_NUM_THREADS=1 unless set) and alternate, best of 3, so
-/// the CPU time compares the same work; wall time is printed beside it.
+/// the CPU time compares the same work; wall time is printed beside it. The master's resume
+/// checkpoints are off (through the FMU they cost a state copy and a checksum more).
 pub fn overhead(scene: &str, t_end: f64) -> Result<(), String> {
     if std::env::var("RAYON_NUM_THREADS").is_err() {
         std::env::set_var("RAYON_NUM_THREADS", "1");
@@ -58,8 +59,9 @@ pub fn overhead(scene: &str, t_end: f64) -> Result<(), String> {
     let mut last: [Option<Frame>; 2] = [None, None];
     for rep in 0..3 {
         for (k, inproc) in [false, true].into_iter().enumerate() {
-            let r = run_scene(&s, &opts(&format!("hotbed-overhead-{k}"), inproc, t_end))
-                .map_err(|e| e.to_string())?;
+            let mut o = opts(&format!("hotbed-overhead-{k}"), inproc, t_end);
+            o.no_checkpoints = true;
+            let r = run_scene(&s, &o).map_err(|e| e.to_string())?;
             let cpu = r.cpu_seconds;
             best[k][0] = best[k][0].min(r.wall_seconds);
             best[k][1] = best[k][1].min(cpu);

@@ -48,6 +48,8 @@ pub struct RunOptions {
     pub no_output: bool,
     /// Resume from the states a stopped run left (`<out>/resume`).
     pub resume: Option<PathBuf>,
+    /// Skip the checkpoints (serialised states every n/20 steps) that make a failed run resumable.
+    pub no_checkpoints: bool,
 }
 
 /// One row of the time series.
@@ -255,7 +257,7 @@ pub fn run_units(
     let checkpoint_every = (n_steps / 20).max(1);
     for n in n_first..n_steps {
         let t = n as f64 * h;
-        if n % checkpoint_every == 0 || n == n_first {
+        if !opts.no_checkpoints && (n % checkpoint_every == 0 || n == n_first) {
             // The last good state of every unit, for a resume after a failure.
             checkpoint = Some((
                 n,
