@@ -44,6 +44,10 @@ pub struct NeighbourList {
     pub xi: Vec<V3>,
     /// Contact force and torque factor on i (zero while not in contact).
     pub force: Vec<PairForce>,
+    /// 0 only if the entry's `xi` and `force` are all +0 (it did not touch at the last force
+    /// evaluation), else 1: the force loop clears an entry that stops touching only once.
+    #[serde(default)]
+    pub touch: Vec<u8>,
     /// Entries in which particle j is the partner: `rev[rev_start[j] .. rev_start[j+1]]`.
     pub rev_start: Vec<u32>,
     pub rev: Vec<u32>,
@@ -81,6 +85,7 @@ impl NeighbourList {
             + (self.j.capacity() + self.key.capacity()) * 4
             + self.xi.capacity() * 24
             + self.force.capacity() * std::mem::size_of::<PairForce>()
+            + self.touch.capacity()
             + self.rev_start.capacity() * 4
             + self.rev.capacity() * 4
             + self.x_ref.capacity() * 24
@@ -234,6 +239,11 @@ impl NeighbourList {
         *self = NeighbourList {
             start,
             force: vec![PairForce::default(); total],
+            // Carried history (bits, so a -0 counts) must be cleared if no longer touching.
+            touch: xis
+                .iter()
+                .map(|x| x.iter().any(|c| c.to_bits() != 0) as u8)
+                .collect(),
             j: js,
             key: keys,
             xi: xis,

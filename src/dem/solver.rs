@@ -311,6 +311,10 @@ impl DemSolver {
         let dt = self.params.dt;
         let size = self.params.size;
         let g = self.params.gravity;
+        if self.list.touch.len() != self.list.j.len() {
+            // Unknown (a state saved without it): 1 is always safe, stage 1 fixes it.
+            self.list.touch = vec![1; self.list.j.len()];
+        }
         let mut force = std::mem::take(&mut self.particles.force);
         let mut torque = std::mem::take(&mut self.particles.torque);
         let worst3 = {
@@ -320,13 +324,15 @@ impl DemSolver {
             let (js, keys) = (&list.j, &list.key);
             let xi_blocks = split_blocks(&mut list.xi, start, n);
             let pf_blocks = split_blocks(&mut list.force, start, n);
+            let touch_blocks = split_blocks(&mut list.touch, start, n);
             xi_blocks
                 .into_par_iter()
                 .zip(pf_blocks)
+                .zip(touch_blocks)
                 .zip(force.par_chunks_mut(BLOCK))
                 .zip(torque.par_chunks_mut(BLOCK))
                 .enumerate()
-                .map(|(b, (((xib, pfb), fb), tb))| {
+                .map(|(b, ((((xib, pfb), tchb), fb), tb))| {
                     let mut worst = (0.0f64, u32::MAX, u32::MAX);
                     let base = start[b * BLOCK] as usize;
                     let i0 = b * BLOCK;
@@ -351,8 +357,9 @@ impl DemSolver {
                         let ents = js[base + s..base + e]
                             .iter()
                             .zip(&mut xib[s..e])
-                            .zip(&mut pfb[s..e]);
-                        for (k, ((&jj, h), pf)) in (s..e).zip(ents) {
+                            .zip(&mut pfb[s..e])
+                            .zip(&mut tchb[s..e]);
+                        for (k, (((&jj, h), pf), tch)) in (s..e).zip(ents) {
                             let touch = if jj < WALL_KEY0 {
                                 let j = jj as usize;
                                 let rs = ri + 0.5 * p.diameter[j];
@@ -367,15 +374,17 @@ impl DemSolver {
                                 };
                                 gap < ri
                             };
-                            // All ones if touching, else zero: keeps or clears xi bit-exactly
-                            // (black_box: LLVM would turn the mask back into a branch).
-                            let mask = std::hint::black_box((touch as u64).wrapping_neg());
-                            for x in h.iter_mut() {
-                                *x = f64::from_bits(x.to_bits() & mask);
+                            // A touching entry gets its spring and force in stage 3; one
+                            // that stopped touching loses both (rare per entry, so the branch
+                            // predicts well); the others are +0 already (`touch` is 0 only
+                            // then), so their records are not even read. Field by field: a
+                            // whole-struct store goes through the stack.
+                            if *tch > touch as u8 {
+                                *h = [0.0; 3];
+                                pf.f = [0.0; 3];
+                                pf.c = [0.0; 3];
                             }
-                            // Field by field: a whole-struct store goes through the stack.
-                            pf.f = [0.0; 3];
-                            pf.c = [0.0; 3];
+                            *tch = touch as u8;
                             ck[nc] = k as u32;
                             nc += touch as usize;
                         }
