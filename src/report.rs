@@ -73,8 +73,34 @@ fn gas_density(scene: &Scene, t: f64) -> f64 {
     }
 }
 
-/// Scene A: the packed bed's particle temperature profile against Schumann and a fine 1-D solve.
-pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
+/// Mean of the finite values of layer `k` (all i, j) of a field.
+fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
+    let (mut s, mut n) = (0.0, 0.0);
+    for j in 0..grid.n[1] {
+        for i in 0..grid.n[0] {
+            let v = f[grid.index(i, j, k)];
+            if v.is_finite() {
+                s += v;
+                n += 1.0;
+            }
+        }
+    }
+    s / n
+}
+
+/// Scene A's packed bed as the analytic model sees it, with the mapped porosity and Gunn's h.
+struct PackedBedSetup {
+    bed: PackedBed,
+    /// Initial and inlet temperature \[K\].
+    t0: f64,
+    t_in: f64,
+    /// Bed start and end \[m\], and the number of cell layers it covers.
+    z0: f64,
+    z_bed: f64,
+    k_bed: usize,
+}
+
+fn packed_bed_setup(scene: &Scene, rec: &Record) -> Option<PackedBedSetup> {
     let Bed::CubicLattice {
         count,
         spacing,
@@ -87,26 +113,11 @@ pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
     let grid = scene.domain.grid();
     let t0 = scene.particles.temperature;
     let z_bed = origin[2] + count[2] as f64 * spacing;
-    let dz = grid.dx()[2];
-    let k_bed = ((z_bed / dz).floor() as usize).min(grid.n[2]);
-    let layer_mean = |f: &[f64], k: usize| {
-        let mut s = 0.0;
-        let mut n = 0.0;
-        for j in 0..grid.n[1] {
-            for i in 0..grid.n[0] {
-                let v = f[grid.index(i, j, k)];
-                if v.is_finite() {
-                    s += v;
-                    n += 1.0;
-                }
-            }
-        }
-        s / n
-    };
+    let k_bed = ((z_bed / grid.dx()[2]).floor() as usize).min(grid.n[2]);
     let frame = rec.frames.first().or(rec.last.as_ref())?;
     // Bed porosity from the mapped field, interior layers (away from the bed's ends).
     let eps = (1..k_bed.saturating_sub(1))
-        .map(|k| layer_mean(&frame.porosity, k))
+        .map(|k| layer_mean(&grid, &frame.porosity, k))
         .sum::<f64>()
         / (k_bed.saturating_sub(2)).max(1) as f64;
     let rho = gas_density(scene, t0);
@@ -131,10 +142,32 @@ pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
         cp_p: scene.particles.cp,
         h,
     };
+    Some(PackedBedSetup {
+        bed,
+        t0,
+        t_in,
+        z0: origin[2],
+        z_bed,
+        k_bed,
+    })
+}
+
+/// Scene A: the packed bed's particle temperature profile against Schumann and a fine 1-D solve.
+pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
+    let PackedBedSetup {
+        bed,
+        t0,
+        t_in,
+        z0,
+        z_bed,
+        k_bed,
+    } = packed_bed_setup(scene, rec)?;
+    let grid = scene.domain.grid();
+    let dz = grid.dx()[2];
     let times: Vec<f64> = rec.frames.iter().map(|f| f.t).collect();
     let fine = packed_bed_1d::solve(
         &bed,
-        z_bed - origin[2],
+        z_bed - z0,
         4000,
         packed_bed_1d::Scheme::Characteristics,
         &times,
@@ -144,10 +177,10 @@ pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
     for (f, prof) in rec.frames.iter().zip(&fine) {
         let (mut max_a, mut sq_a, mut max_f, mut sq_f, mut n) = (0.0f64, 0.0, 0.0f64, 0.0, 0.0);
         for k in 0..k_bed {
-            let z = (k as f64 + 0.5) * dz - origin[2];
-            let sim = (layer_mean(&f.t_solid, k) - t0) / (t_in - t0);
+            let z = (k as f64 + 0.5) * dz - z0;
+            let sim = (layer_mean(&grid, &f.t_solid, k) - t0) / (t_in - t0);
             let ana = bed.solid_theta(z, f.t);
-            let idx = ((z / (z_bed - origin[2])) * prof.z.len() as f64) as usize;
+            let idx = ((z / (z_bed - z0)) * prof.z.len() as f64) as usize;
             let one_d = prof.solid[idx.min(prof.z.len() - 1)];
             max_a = max_a.max((sim - ana).abs());
             sq_a += (sim - ana).powi(2);
@@ -165,10 +198,10 @@ pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
     }
     Some(json!({
         "velocity_reading": bed.reading_note(),
-        "bed_porosity_mapped": eps,
-        "h_gunn_W_m2K": h,
+        "bed_porosity_mapped": bed.eps,
+        "h_gunn_W_m2K": bed.h,
         "thermal_front_speed_m_s": bed.thermal_front_speed(),
-        "bed_length_m": z_bed - origin[2],
+        "bed_length_m": z_bed - z0,
         "errors_vs_schumann": per_time,
     }))
 }
@@ -351,62 +384,26 @@ pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
             .map_err(e)?;
         }
     }
-    if let (
-        Bed::CubicLattice {
-            count,
-            spacing,
-            origin,
-        },
-        Some((t_in, _)),
-    ) = (&scene.particles.bed, inflow(scene))
-    {
+    if let Some(pb) = packed_bed_setup(scene, rec) {
         let dz = grid.dx()[2];
-        let z_bed = origin[2] + count[2] as f64 * spacing;
-        let k_bed = ((z_bed / dz).floor() as usize).min(grid.n[2]);
-        let t0 = scene.particles.temperature;
         let mut series = Vec::new();
         for f in &rec.frames {
-            let pts: Vec<(f64, f64)> = (0..k_bed)
+            let pts: Vec<(f64, f64)> = (0..pb.k_bed)
                 .map(|k| {
-                    let mut s = 0.0;
-                    let mut n = 0.0;
-                    for j in 0..grid.n[1] {
-                        for i in 0..grid.n[0] {
-                            let v = f.t_solid[grid.index(i, j, k)];
-                            if v.is_finite() {
-                                s += v;
-                                n += 1.0;
-                            }
-                        }
-                    }
-                    ((k as f64 + 0.5) * dz, (s / n - t0) / (t_in - t0))
+                    let theta = (layer_mean(&grid, &f.t_solid, k) - pb.t0) / (pb.t_in - pb.t0);
+                    ((k as f64 + 0.5) * dz, theta)
                 })
                 .collect();
             series.push(Series::points(&format!("hotbed t = {:.1} s", f.t), pts));
         }
-        if let Some(summary) = packed_bed_report(scene, rec) {
-            let eps = summary["bed_porosity_mapped"].as_f64().unwrap_or(0.49);
-            let h = summary["h_gunn_W_m2K"].as_f64().unwrap_or(1.0);
-            let bed = PackedBed {
-                eps,
-                u: inflow(scene).map(|x| x.1).unwrap_or(0.1),
-                reading: VelocityReading::Superficial,
-                d: scene.particles.diameter,
-                rho: gas_density(scene, t0),
-                cp: scene.gas.cp,
-                rho_p: scene.particles.density,
-                cp_p: scene.particles.cp,
-                h,
-            };
-            for f in &rec.frames {
-                let pts = (0..200)
-                    .map(|n| {
-                        let z = (n as f64 + 0.5) / 200.0 * (z_bed - origin[2]);
-                        (z + origin[2], bed.solid_theta(z, f.t))
-                    })
-                    .collect();
-                series.push(Series::line(&format!("Schumann t = {:.1} s", f.t), pts));
-            }
+        for f in &rec.frames {
+            let pts = (0..200)
+                .map(|n| {
+                    let z = (n as f64 + 0.5) / 200.0 * (pb.z_bed - pb.z0);
+                    (z + pb.z0, pb.bed.solid_theta(z, f.t))
+                })
+                .collect();
+            series.push(Series::line(&format!("Schumann t = {:.1} s", f.t), pts));
         }
         if !series.is_empty() {
             plot::line_plot_png(
