@@ -47,7 +47,7 @@ fn collide(s: &mut DemSolver) -> usize {
     let mut on = 0;
     for _ in 0..200_000 {
         s.step().unwrap();
-        let touching = s.list.force.iter().any(|e| e.f != [0.0; 3]);
+        let touching = s.particles.force.iter().any(|f| *f != [0.0; 3]);
         if touching {
             on += 1;
         } else if on > 0 {

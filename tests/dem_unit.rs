@@ -144,7 +144,7 @@ fn time_step_limit_refused() {
     assert!(e.contains("t_c/5") && e.contains("2.5e-5"), "{e}");
 }
 
-/// Run 20 macro steps of the falling lattice (1280 particles: three parallel blocks) on a pool
+/// Run 20 macro steps of the falling lattice (1280 particles: two force chunks) on a pool
 /// of `threads` threads; returns the serialized final state.
 fn run(threads: usize, dir: &Path) -> Vec<u8> {
     let pool = rayon::ThreadPoolBuilder::new()

@@ -5,12 +5,18 @@
 //!   around it. The list holds every pair closer than r_i + r_j + skin and every wall closer than
 //!   r_i + skin; it is rebuilt when some particle moved more than skin/2 since the last build.
 //! * At a rebuild the particles are re-sorted by bin (counting sort) for cache locality.
-//! * **Half list by id**: particle i lists partner j only if id_i < id_j (walls always, keyed
-//!   after all particles). Each entry stores its partner's *id* (`key`), and the entries of a
-//!   particle are sorted by key, so the history of a pair is found again after any rebuild or
-//!   re-sort by merging the particle's old and new sorted lists (no hash map, fully parallel).
-//! * A reverse index (`rev`) lists, per particle, the entries in which it is the partner; the
-//!   force gather reads it, so no two threads ever write the same force (deterministic, no atomics).
+//! * **Half list by index**: particle i lists partner j only if i < j in the current order (walls
+//!   always, after its particles). The force loop applies each pair force to both particles
+//!   (Newton's third law), so nothing is gathered afterwards.
+//! * Each entry keeps its partner's *id* (`key`) and the pair's tangential spring, so the history
+//!   is found again after a rebuild: the pair's old entry sits with whichever of the two had the
+//!   lower old index.
+//! * **Chunks** for the parallel force pass: the particles are cut into `chunk_start` ranges no
+//!   shorter than the largest index distance j - i of a pair, so every partner of a particle of
+//!   chunk c lies in c or c + 1. The even chunks are evaluated together (each writes only its own
+//!   and the next chunk's forces), then the odd ones. The chunks depend on the particles only, not
+//!   on the thread count, and each chunk runs in a fixed order: the sums, and so the results, are
+//!   the same for any number of threads.
 
 use super::particles::Particles;
 use super::vec3::{norm2, sub, V3};
@@ -20,41 +26,40 @@ use serde::{Deserialize, Serialize};
 /// Key of wall `w` (0..6: x_min, x_max, y_min, y_max, z_min, z_max); larger than every id.
 pub const WALL_KEY0: u32 = u32::MAX - 6;
 
-/// Force of one list entry on its particle i (last evaluation), both halves together so that the
-/// reverse gather reads one 48-byte record per entry.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct PairForce {
-    /// Contact force on particle i \[N\] (its partner gets -f).
-    pub f: V3,
-    /// n x F_t \[N\]: the torque on i is r_i c and on j r_j c.
-    pub c: V3,
-}
-
-/// The neighbour (contact) list as structure of arrays, one element per particle-partner pair:
-/// the force loop streams `j` and `xi`, the gather reads `force` only.
+/// The neighbour (contact) list as structure of arrays, one element per particle-partner pair.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct NeighbourList {
     /// Entries of particle i: `start[i] .. start[i+1]`.
     pub start: Vec<u32>,
-    /// Partner index in the current order (a wall: `WALL_KEY0 + w`).
+    /// Partner index in the current order, > i (a wall: `WALL_KEY0 + w`).
     pub j: Vec<u32>,
     /// Partner id (a wall: `WALL_KEY0 + w`), the history key.
     pub key: Vec<u32>,
     /// Tangential spring xi \[m\] (zero while not in contact).
     pub xi: Vec<V3>,
-    /// Contact force and torque factor on i (zero while not in contact).
-    pub force: Vec<PairForce>,
-    /// 0 only if the entry's `xi` and `force` are all +0 (it did not touch at the last force
-    /// evaluation), else 1: the force loop clears an entry that stops touching only once.
-    #[serde(default)]
+    /// 0 only if the entry's `xi` is all +0 (it did not touch at the last force evaluation),
+    /// else 1: the force loop clears an entry that stops touching only once.
     pub touch: Vec<u8>,
-    /// Entries in which particle j is the partner: `rev[rev_start[j] .. rev_start[j+1]]`.
-    pub rev_start: Vec<u32>,
-    pub rev: Vec<u32>,
+    /// First particle of each force chunk, and n at the end (see the module notes).
+    pub chunk_start: Vec<u32>,
     /// Positions at the last build \[m\].
     pub x_ref: Vec<V3>,
     /// Number of builds so far.
     pub builds: u64,
+    /// Whether `chunk_start` was checked against the list (true after a build; a deserialized
+    /// list is checked once before use).
+    #[serde(skip)]
+    pub checked: Checked,
+}
+
+/// A flag that takes no part in comparisons of lists.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Checked(pub bool);
+
+impl PartialEq for Checked {
+    fn eq(&self, _: &Checked) -> bool {
+        true
+    }
 }
 
 /// Geometry of the search.
@@ -68,8 +73,10 @@ pub struct SearchBox {
     pub d_max: f64,
 }
 
-/// Particles per parallel work item (fixed, so results never depend on the thread count).
+/// Particles per staged work block inside a chunk.
 pub const BLOCK: usize = 512;
+/// Shortest force chunk \[particles\] (below this the two-colour split costs more than it gains).
+pub const MIN_CHUNK: usize = 512;
 
 impl NeighbourList {
     /// Number of entries.
@@ -84,11 +91,35 @@ impl NeighbourList {
         self.start.capacity() * 4
             + (self.j.capacity() + self.key.capacity()) * 4
             + self.xi.capacity() * 24
-            + self.force.capacity() * std::mem::size_of::<PairForce>()
             + self.touch.capacity()
-            + self.rev_start.capacity() * 4
-            + self.rev.capacity() * 4
+            + self.chunk_start.capacity() * 4
             + self.x_ref.capacity() * 24
+    }
+
+    /// Whether `chunk_start` holds valid chunks: increasing from 0 to n, every pair within a
+    /// chunk or from one chunk into the next (a state from elsewhere is checked before use).
+    pub fn chunks_valid(&self) -> bool {
+        let cs = &self.chunk_start;
+        let n = self.start.len().saturating_sub(1);
+        if cs.len() < 2 || cs[0] != 0 || *cs.last().unwrap() as usize != n {
+            return false;
+        }
+        if cs.windows(2).any(|c| c[0] >= c[1] && n > 0) {
+            return false;
+        }
+        let m = cs.len() - 1;
+        (0..m).all(|c| {
+            let limit = cs[(c + 2).min(m)];
+            let (e0, e1) = (self.start[cs[c] as usize], self.start[cs[c + 1] as usize]);
+            self.j[e0 as usize..e1 as usize]
+                .iter()
+                .all(|&j| j >= WALL_KEY0 || j < limit)
+        })
+    }
+
+    /// Number of force chunks.
+    pub fn chunks(&self) -> usize {
+        self.chunk_start.len().saturating_sub(1)
     }
 
     /// Whether some particle moved more than skin/2 since the last build.
@@ -133,82 +164,86 @@ impl NeighbourList {
         }
         p.permute(&perm);
         let old = std::mem::take(self);
+        let old_ok = old.start.len() == n + 1;
+        // The old spring of the pair (owner's old index, partner key), if the old list had it.
+        let old_xi = |owner: usize, key: u32| -> V3 {
+            if !old_ok {
+                return [0.0; 3];
+            }
+            let (o0, o1) = (old.start[owner] as usize, old.start[owner + 1] as usize);
+            old.key[o0..o1]
+                .iter()
+                .position(|&k| k == key)
+                .map_or([0.0; 3], |k| old.xi[o0 + k])
+        };
 
         let p: &Particles = p;
-        // Per block: (partner, key, xi) of its entries and the entry count of each particle.
+        // Per block: (partner, key, xi) of its entries, the entry count of each particle and the
+        // largest index distance of a pair.
         type Cand = (u32, u32, V3);
-        let blocks: Vec<(Vec<Cand>, Vec<u32>)> = (0..n.div_ceil(BLOCK))
+        let blocks: Vec<(Vec<Cand>, Vec<u32>, usize)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|blk| {
                 let mut out = Vec::new();
                 let mut counts = Vec::with_capacity(BLOCK);
-                let mut cand: Vec<Cand> = Vec::new();
+                let mut span = 0;
                 for i in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
-                    cand.clear();
+                    let before = out.len();
                     let xi = p.x[i];
                     let ri = 0.5 * p.diameter[i];
-                    let idi = p.id[i];
+                    let oi = perm[i] as usize;
                     let b = bin_of(xi);
                     let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
                     let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
+                    // Bins in increasing flat order: the partners come out sorted by index.
                     for bz in lo[2]..=hi[2] {
                         for by in lo[1]..=hi[1] {
                             let row = nb[0] * (by + nb[1] * bz);
-                            let s = bin_start[row + lo[0]] as usize;
+                            let s = (bin_start[row + lo[0]] as usize).max(i + 1);
                             let e = bin_start[row + hi[0] + 1] as usize;
                             for j in s..e {
-                                if p.id[j] <= idi || (p.fixed[i] && p.fixed[j]) {
+                                if p.fixed[i] && p.fixed[j] {
                                     continue;
                                 }
-                                let cut = ri + 0.5 * p.diameter[j] + g.skin;
+                                let cut = ri + 0.5 * p.diameter[j];
+                                let cut = cut + g.skin;
                                 if norm2(sub(p.x[j], xi)) < cut * cut {
-                                    cand.push((j as u32, p.id[j], [0.0; 3]));
+                                    let oj = perm[j] as usize;
+                                    let h = if oi < oj {
+                                        old_xi(oi, p.id[j])
+                                    } else {
+                                        old_xi(oj, p.id[i])
+                                    };
+                                    out.push((j as u32, p.id[j], h));
+                                    span = span.max(j - i);
                                 }
                             }
                         }
                     }
                     if !p.fixed[i] {
                         for a in 0..3 {
-                            if xi[a] - ri < g.skin {
-                                let w = WALL_KEY0 + 2 * a as u32;
-                                cand.push((w, w, [0.0; 3]));
-                            }
-                            if g.size[a] - xi[a] - ri < g.skin {
-                                let w = WALL_KEY0 + 2 * a as u32 + 1;
-                                cand.push((w, w, [0.0; 3]));
+                            for (side, gap) in [(0, xi[a]), (1, g.size[a] - xi[a])] {
+                                if gap - ri < g.skin {
+                                    let w = WALL_KEY0 + 2 * a as u32 + side;
+                                    out.push((w, w, old_xi(oi, w)));
+                                }
                             }
                         }
                     }
-                    cand.sort_unstable_by_key(|e| e.1);
-                    // Merge with the particle's old (sorted) entries to keep the history.
-                    let o = perm[i] as usize;
-                    if o + 1 < old.start.len() {
-                        let (o0, o1) = (old.start[o] as usize, old.start[o + 1] as usize);
-                        let (okey, oxi) = (&old.key[o0..o1], &old.xi[o0..o1]);
-                        let mut k = 0;
-                        for c in cand.iter_mut() {
-                            while k < okey.len() && okey[k] < c.1 {
-                                k += 1;
-                            }
-                            if k < okey.len() && okey[k] == c.1 {
-                                c.2 = oxi[k];
-                            }
-                        }
-                    }
-                    counts.push(cand.len() as u32);
-                    out.extend_from_slice(&cand);
+                    counts.push((out.len() - before) as u32);
                 }
-                (out, counts)
+                (out, counts, span)
             })
             .collect();
 
         let mut start = Vec::with_capacity(n + 1);
         start.push(0u32);
         let total: usize = blocks.iter().map(|b| b.0.len()).sum();
+        let span = blocks.iter().map(|b| b.2).max().unwrap_or(0);
         let mut js = Vec::with_capacity(total);
         let mut keys = Vec::with_capacity(total);
         let mut xis = Vec::with_capacity(total);
-        for (e, c) in blocks {
+        for (e, c, _) in blocks {
             for k in c {
                 start.push(start.last().unwrap() + k);
             }
@@ -218,27 +253,8 @@ impl NeighbourList {
                 xis.push(xi);
             }
         }
-        // Reverse index, in entry order (deterministic).
-        let mut rev_start = vec![0u32; n + 1];
-        for &j in &js {
-            if j < WALL_KEY0 {
-                rev_start[j as usize + 1] += 1;
-            }
-        }
-        for j in 0..n {
-            rev_start[j + 1] += rev_start[j];
-        }
-        let mut fill = rev_start.clone();
-        let mut rev = vec![0u32; rev_start[n] as usize];
-        for (k, &j) in js.iter().enumerate() {
-            if j < WALL_KEY0 {
-                rev[fill[j as usize] as usize] = k as u32;
-                fill[j as usize] += 1;
-            }
-        }
         *self = NeighbourList {
             start,
-            force: vec![PairForce::default(); total],
             // Carried history (bits, so a -0 counts) must be cleared if no longer touching.
             touch: xis
                 .iter()
@@ -247,11 +263,24 @@ impl NeighbourList {
             j: js,
             key: keys,
             xi: xis,
-            rev_start,
-            rev,
+            chunk_start: chunk_starts(n, span),
             x_ref: p.x.clone(),
             builds: old.builds + 1,
+            checked: Checked(true),
         };
         perm
     }
+}
+
+/// Chunk starts for `n` particles whose pairs span at most `span` indices: m equal chunks, each
+/// longer than `span` and than [`MIN_CHUNK`], m a multiple of 4 where possible so that each
+/// colour has an even number of chunks (two threads share it evenly).
+pub fn chunk_starts(n: usize, span: usize) -> Vec<u32> {
+    let most = n / (span + 1).max(MIN_CHUNK);
+    let m = match most {
+        0 | 1 => 1,
+        2 | 3 => 2,
+        _ => most - most % 4,
+    };
+    (0..=m).map(|c| (c * n / m) as u32).collect()
 }

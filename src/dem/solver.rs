@@ -10,16 +10,17 @@
 //! re-evaluated every DEM step with the current slip, and -V_a grad p_a. The gas quantities at a
 //! particle are interpolated once per macro step (the gas fields are constant over it).
 //!
-//! Parallel force evaluation is deterministic for any thread count: contact forces are computed per
-//! list entry (each entry owned by one work block of [`BLOCK`] particles), then every particle
-//! gathers its own force from its entries and its reverse entries in a fixed order.
+//! Parallel force evaluation is deterministic for any thread count: the particles are cut into
+//! chunks (see [`super::neighbour`]) whose pairs reach at most into the next chunk; the even
+//! chunks run together, then the odd ones, each in a fixed order and applying every pair force
+//! to both particles, so every sum has the same order whatever the threads.
 
 use super::contact::{ContactInput, ContactLaw, ContactModel};
 use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
 use super::drag::DragModel;
 use super::heat::{effective_rate, gunn_nusselt};
 use super::linear_spring::LinearSpringDashpot;
-use super::neighbour::{NeighbourList, PairForce, SearchBox, BLOCK, WALL_KEY0};
+use super::neighbour::{NeighbourList, SearchBox, BLOCK, WALL_KEY0};
 use super::particles::Particles;
 use super::vec3::*;
 use super::DemError;
@@ -27,20 +28,188 @@ use crate::scene::{Integrator, Scene};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
-/// `rest` cut into the entry ranges of the work blocks of [`BLOCK`] particles (`start`: list starts).
-fn split_blocks<'a, T>(mut rest: &'a mut [T], start: &[u32], n: usize) -> Vec<&'a mut [T]> {
-    let nblk = n.div_ceil(BLOCK);
-    let mut out = Vec::with_capacity(nblk);
-    for b in 0..nblk {
-        let lo = start[b * BLOCK] as usize;
-        let hi = start[((b + 1) * BLOCK).min(n)] as usize;
-        let (a, r) = std::mem::take(&mut rest).split_at_mut(hi - lo);
+/// `s` cut into the given disjoint, increasing `[lo, hi)` ranges.
+fn split_ranges<'a, T>(mut s: &'a mut [T], ranges: &[(usize, usize)]) -> Vec<&'a mut [T]> {
+    let mut out = Vec::with_capacity(ranges.len());
+    let mut at = 0;
+    for &(lo, hi) in ranges {
+        let (_, r) = std::mem::take(&mut s).split_at_mut(lo - at);
+        let (a, r) = r.split_at_mut(hi - lo);
         out.push(a);
-        rest = r;
+        s = r;
+        at = hi;
     }
     out
 }
+
+/// What one force chunk found: the worst overlap (ratio, particle id, partner key), the force
+/// of its particles on each wall, and of the particles it finished the first that left the box
+/// and whether one moved more than skin/2 since the list build.
+#[derive(Clone, Copy, Debug)]
+struct ChunkOut {
+    worst: (f64, u32, u32),
+    wall: [V3; 6],
+    escaped: Option<usize>,
+    moved: bool,
+}
+
+impl Default for ChunkOut {
+    fn default() -> Self {
+        ChunkOut {
+            worst: (0.0, u32::MAX, u32::MAX),
+            wall: [[0.0; 3]; 6],
+            escaped: None,
+            moved: false,
+        }
+    }
+}
+
+/// Mutable pieces of one force chunk c: state, forces and torques of its particles and the next
+/// chunk's (index `lo = chunk_start[c]` at offset 0), springs and touch flags of its own entries
+/// (entry `start[lo]` at offset 0).
+struct ChunkJob<'a> {
+    c: usize,
+    x: &'a mut [V3],
+    v: &'a mut [V3],
+    w: &'a mut [V3],
+    f: &'a mut [V3],
+    t: &'a mut [V3],
+    xi: &'a mut [V3],
+    touch: &'a mut [u8],
+}
+
+/// The per-particle end of the force pass: gas and damping forces, torque = r sum n x F_t, and
+/// the integrator's update.
+struct Finish<'a> {
+    after: After,
+    gas: &'a GasAtParticles,
+    drag: DragModel,
+    damping: f64,
+    /// (skin/2)^2 \[m2\].
+    lim: f64,
+    size: V3,
+    x_ref: &'a [V3],
+}
+
+impl Finish<'_> {
+    /// Finish the first `count` particles of `job` (global index `lo + k`); the first that left
+    /// the box and whether one moved more than skin/2 since the list build.
+    fn apply(
+        &self,
+        p: &Particles,
+        lo: usize,
+        job: &mut ChunkJob,
+        count: usize,
+    ) -> (Option<usize>, bool) {
+        let has_gas = !self.gas.u.is_empty();
+        let gas = self.gas;
+        let mut out = None;
+        let mut moved = false;
+        for k in 0..count {
+            let i = lo + k;
+            let mut fs = job.f[k];
+            if has_gas {
+                let d = p.diameter[i];
+                let vol = PI / 6.0 * d * d * d;
+                let slip = sub(gas.u[i], job.v[k]);
+                let beta = vol
+                    * self
+                        .drag
+                        .beta_per_solid(gas.eps[i], gas.rho[i], gas.mu, norm(slip), d);
+                fs = axpy(fs, beta, slip);
+                fs = axpy(fs, -vol, gas.grad_p[i]);
+            }
+            if self.damping > 0.0 {
+                fs = axpy(fs, -self.damping * p.mass[i], job.v[k]);
+            }
+            let ts = scale(job.t[k], 0.5 * p.diameter[i]);
+            job.f[k] = fs;
+            job.t[k] = ts;
+            match self.after {
+                After::Nothing => {}
+                After::Kick(h) => {
+                    job.v[k] = axpy(job.v[k], h * p.inv_mass[i], fs);
+                    job.w[k] = axpy(job.w[k], h * p.inv_inertia[i], ts);
+                }
+                After::KickDrift(h) => {
+                    let vk = axpy(job.v[k], h * p.inv_mass[i], fs);
+                    job.v[k] = vk;
+                    job.w[k] = axpy(job.w[k], h * p.inv_inertia[i], ts);
+                    let xk = axpy(job.x[k], h, vk);
+                    job.x[k] = xk;
+                    moved |= norm2(sub(xk, self.x_ref[i])) > self.lim;
+                    if out.is_none() && (0..3).any(|a| !(xk[a] >= 0.0 && xk[a] <= self.size[a])) {
+                        out = Some(i);
+                    }
+                }
+            }
+        }
+        (out, moved)
+    }
+}
+
+/// Run `work` on every job on the current rayon pool, jobs taken in order by whichever thread is
+/// free, results in job order. Every thread waits (spinning) until all jobs are done before it
+/// returns to the pool: an idle rayon worker soon goes to sleep, and waking a sleeping CPU costs
+/// hundreds of microseconds on a virtual machine, so the force pass, a few milliseconds between
+/// two such joins, would otherwise lose a good part of its second thread.
+fn run_jobs<J: Send, R: Send>(jobs: Vec<J>, work: impl Fn(J) -> R + Sync) -> Vec<R> {
+    let n = jobs.len();
+    let threads = rayon::current_num_threads().min(n);
+    if threads <= 1 {
+        return jobs.into_iter().map(work).collect();
+    }
+    let slots: Vec<Mutex<Option<J>>> = jobs.into_iter().map(|j| Mutex::new(Some(j))).collect();
+    let results: Vec<Mutex<Option<R>>> = (0..n).map(|_| Mutex::new(None)).collect();
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    /// Counts a job as done even if it panics, so that no thread waits for it forever.
+    struct Done<'a>(&'a AtomicUsize);
+    impl Drop for Done<'_> {
+        fn drop(&mut self) {
+            self.0.fetch_add(1, Ordering::Release);
+        }
+    }
+    (0..threads).into_par_iter().for_each(|_| {
+        loop {
+            let k = next.fetch_add(1, Ordering::Relaxed);
+            if k >= n {
+                break;
+            }
+            let _done = Done(&done);
+            let job = slots[k].lock().unwrap_or_else(|e| e.into_inner()).take();
+            if let Some(job) = job {
+                let r = work(job);
+                *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            }
+        }
+        // Only jobs already taken are outstanding, and their threads are running them.
+        let mut spins = 0u32;
+        while done.load(Ordering::Acquire) < n {
+            spins += 1;
+            if spins < 1 << 16 {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+    });
+    results
+        .into_iter()
+        .map(|r| {
+            r.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every job ran")
+        })
+        .collect()
+}
+
+/// Contact geometry of one touching entry: unit normal, overlap, relative contact velocity,
+/// 1/m_i + 1/m_j, smaller diameter.
+type Geo = (V3, f64, V3, f64, f64);
 
 /// What the force pass does to each particle once its force is known.
 #[derive(Clone, Copy, Debug)]
@@ -150,6 +319,9 @@ pub struct DemSolver {
     moved: Option<bool>,
     /// Largest overlap / d of the last force evaluation.
     pub max_overlap_ratio: f64,
+    /// Force of the particles on each wall at the last force evaluation \[N\] (x_min, x_max,
+    /// y_min, y_max, z_min, z_max).
+    pub wall_force: [V3; 6],
     /// Time-step warnings found at construction.
     pub warnings: Vec<String>,
     all_fixed: bool,
@@ -221,6 +393,7 @@ impl DemSolver {
             forces_valid: false,
             moved: None,
             max_overlap_ratio: 0.0,
+            wall_force: [[0.0; 3]; 6],
             warnings,
             all_fixed,
         };
@@ -297,207 +470,128 @@ impl DemSolver {
         self.forces_then_with(&law, after)
     }
 
-    /// Phase A: the contact force of every list entry, one block of [`BLOCK`] particles per work
-    /// item; each particle also sums its own entries (gravity first, then in entry order).
-    /// Phase B: every particle subtracts its reverse entries (fixed order), adds gas and damping
-    /// forces and, in the same pass, applies `after` (kick or kick + drift). Two parallel regions
-    /// per step; the order of every sum is fixed, so the result does not depend on the threads.
+    /// The force pass, chunk by chunk (see [`super::neighbour`]): the even chunks in parallel,
+    /// then the odd ones; each pair force goes to both particles at once (Newton's third law) in
+    /// the chunk's fixed order. A chunk is finished (gas and damping forces, then `after`: kick
+    /// or kick + drift) by the job that completes its force, while its data is still in cache:
+    /// chunk 0 by its own even job, every other chunk by the odd job of itself or of the chunk
+    /// before it (nothing reads it after that job). The order of every sum is fixed by the
+    /// chunks, so the result does not depend on the number of threads.
+    ///
+    /// An overlap beyond [`MAX_OVERLAP_RATIO`] is reported after the step (the particles have
+    /// moved; [`super::unit::DemUnit`] restores its copy of the state on any error).
     fn forces_then_with<L: ContactLaw + Sync>(
         &mut self,
         law: &L,
         after: After,
     ) -> Result<Option<usize>, DemError> {
         let n = self.particles.len();
-        let dt = self.params.dt;
-        let size = self.params.size;
-        let g = self.params.gravity;
         if self.list.touch.len() != self.list.j.len() {
             // Unknown (a state saved without it): 1 is always safe, stage 1 fixes it.
             self.list.touch = vec![1; self.list.j.len()];
         }
-        let mut force = std::mem::take(&mut self.particles.force);
-        let mut torque = std::mem::take(&mut self.particles.torque);
-        let worst3 = {
-            let p = &self.particles;
+        if !self.list.checked.0 {
+            if !self.list.chunks_valid() {
+                // One chunk is always valid.
+                self.list.chunk_start = vec![0, n as u32];
+            }
+            self.list.checked.0 = true;
+        }
+        let x_ref = std::mem::take(&mut self.list.x_ref);
+        let p = &mut self.particles;
+        let mut x = std::mem::take(&mut p.x);
+        let mut v = std::mem::take(&mut p.v);
+        let mut w = std::mem::take(&mut p.w);
+        let mut force = std::mem::take(&mut p.force);
+        let mut torque = std::mem::take(&mut p.torque);
+        let cs: Vec<usize> = self.list.chunk_start.iter().map(|&c| c as usize).collect();
+        let m = cs.len() - 1;
+        let mut outs = vec![ChunkOut::default(); m];
+        let fin = Finish {
+            after,
+            gas: &self.gas,
+            drag: self.params.drag,
+            damping: self.params.damping,
+            lim: 0.25 * self.params.skin * self.params.skin,
+            size: self.params.size,
+            x_ref: &x_ref,
+        };
+        for colour in 0..2 {
             let list = &mut self.list;
             let start = &list.start;
-            let (js, keys) = (&list.j, &list.key);
-            let xi_blocks = split_blocks(&mut list.xi, start, n);
-            let pf_blocks = split_blocks(&mut list.force, start, n);
-            let touch_blocks = split_blocks(&mut list.touch, start, n);
-            xi_blocks
-                .into_par_iter()
-                .zip(pf_blocks)
-                .zip(touch_blocks)
-                .zip(force.par_chunks_mut(BLOCK))
-                .zip(torque.par_chunks_mut(BLOCK))
-                .enumerate()
-                .map(|(b, ((((xib, pfb), tchb), fb), tb))| {
-                    let mut worst = (0.0f64, u32::MAX, u32::MAX);
-                    let base = start[b * BLOCK] as usize;
-                    let i0 = b * BLOCK;
-                    // (1/m_i + 1/m_j, m_eff, pair constants) of the last contact.
-                    let mut memo = (f64::NAN, 0.0, law.pair(1.0));
-                    // The force loop runs in stages over all contacts of the block, so that the
-                    // sqrt and divisions of independent contacts overlap (one contact is a long
-                    // chain of them); the arithmetic of each contact and the order of every sum
-                    // are those of a contact-by-contact loop.
-                    let i1 = ((b + 1) * BLOCK).min(n);
-                    // Stage 1: the touching entries (block-local), per particle in entry order,
-                    // found without a branch on it (about half of the entries within the skin
-                    // do not touch); the others lose history and force.
-                    let mut ck = vec![0u32; xib.len()];
-                    let mut cstart = Vec::with_capacity(i1 - i0 + 1);
-                    let mut nc = 0;
-                    for i in i0..i1 {
-                        cstart.push(nc);
-                        let (s, e) = (start[i] as usize - base, start[i + 1] as usize - base);
-                        let xi = p.x[i];
-                        let ri = 0.5 * p.diameter[i];
-                        let ents = js[base + s..base + e]
-                            .iter()
-                            .zip(&mut xib[s..e])
-                            .zip(&mut pfb[s..e])
-                            .zip(&mut tchb[s..e]);
-                        for (k, (((&jj, h), pf), tch)) in (s..e).zip(ents) {
-                            let touch = if jj < WALL_KEY0 {
-                                let j = jj as usize;
-                                let rs = ri + 0.5 * p.diameter[j];
-                                norm2(sub(p.x[j], xi)) < rs * rs
-                            } else {
-                                let w = (jj - WALL_KEY0) as usize;
-                                let a = w / 2;
-                                let gap = if w.is_multiple_of(2) {
-                                    xi[a]
-                                } else {
-                                    size[a] - xi[a]
-                                };
-                                gap < ri
-                            };
-                            // A touching entry gets its spring and force in stage 3; one
-                            // that stopped touching loses both (rare per entry, so the branch
-                            // predicts well); the others are +0 already (`touch` is 0 only
-                            // then), so their records are not even read. Field by field: a
-                            // whole-struct store goes through the stack.
-                            if *tch > touch as u8 {
-                                *h = [0.0; 3];
-                                pf.f = [0.0; 3];
-                                pf.c = [0.0; 3];
-                            }
-                            *tch = touch as u8;
-                            ck[nc] = k as u32;
-                            nc += touch as usize;
-                        }
-                    }
-                    cstart.push(nc);
-                    // Stage 2: contact geometry (normal, overlap, relative contact velocity).
-                    let mut geo: Vec<(V3, f64, V3, f64, f64)> = Vec::with_capacity(nc);
-                    for i in i0..i1 {
-                        let xi = p.x[i];
-                        let vi = p.v[i];
-                        let wi = p.w[i];
-                        let ri = 0.5 * p.diameter[i];
-                        let inv_i = p.inv_mass[i];
-                        for &k in &ck[cstart[i - i0]..cstart[i - i0 + 1]] {
-                            let jj = js[base + k as usize];
-                            geo.push(if jj < WALL_KEY0 {
-                                let j = jj as usize;
-                                let dvec = sub(p.x[j], xi);
-                                let rj = 0.5 * p.diameter[j];
-                                let rs = ri + rj;
-                                let dist = norm2(dvec).sqrt();
-                                let nrm = scale(dvec, 1.0 / dist);
-                                let rw = axpy(scale(wi, ri), rj, p.w[j]);
-                                let vrel = add(sub(vi, p.v[j]), cross(rw, nrm));
-                                (
-                                    nrm,
-                                    rs - dist,
-                                    vrel,
-                                    inv_i + p.inv_mass[j],
-                                    2.0 * ri.min(rj),
-                                )
-                            } else {
-                                let w = (jj - WALL_KEY0) as usize;
-                                let a = w / 2;
-                                let (gap, sign) = if w.is_multiple_of(2) {
-                                    (xi[a], -1.0)
-                                } else {
-                                    (size[a] - xi[a], 1.0)
-                                };
-                                let mut nrm = [0.0; 3];
-                                nrm[a] = sign;
-                                let rw = scale(wi, ri);
-                                let vrel = add(vi, cross(rw, nrm));
-                                (nrm, ri - gap, vrel, inv_i, 2.0 * ri)
-                            });
-                        }
-                    }
-                    // Stage 3: the contact law.
-                    for (&k, &(nrm, overlap, vrel, inv_sum, _)) in ck[..nc].iter().zip(&geo) {
-                        let k = k as usize;
-                        if inv_sum != memo.0 {
-                            let m_eff = 1.0 / inv_sum;
-                            memo = (inv_sum, m_eff, law.pair(m_eff));
-                        }
-                        let v_n = dot(vrel, nrm);
-                        let v_t = axpy(vrel, -v_n, nrm);
-                        let c = ContactInput {
-                            overlap,
-                            v_n,
-                            v_t,
-                            n: nrm,
-                            m_eff: memo.1,
-                            dt,
-                        };
-                        let (f_n, f_t) = law.force_pair(&c, &memo.2, &mut xib[k]);
-                        pfb[k] = PairForce {
-                            f: axpy(f_t, -f_n, nrm),
-                            c: cross(nrm, f_t),
-                        };
-                    }
-                    // Stage 4: per particle, gravity then its contacts in entry order.
-                    for i in i0..i1 {
-                        let mut fs = scale(g, p.mass[i]);
-                        let mut cs = [0.0; 3];
-                        for c in cstart[i - i0]..cstart[i - i0 + 1] {
-                            let k = ck[c] as usize;
-                            let pf = &pfb[k];
-                            fs = add(fs, pf.f);
-                            cs = add(cs, pf.c);
-                            // The division (the divider is the busiest unit of this loop)
-                            // only near a new maximum: overlap/d > worst implies, with
-                            // correctly rounded operations, overlap > worst d (1 - 1e-12).
-                            let (overlap, d_min) = (geo[c].1, geo[c].4);
-                            if overlap > worst.0 * d_min * (1.0 - 1e-12) {
-                                let ratio = overlap / d_min;
-                                if ratio > worst.0 {
-                                    worst = (ratio, p.id[i], keys[base + k]);
-                                }
-                            }
-                        }
-                        fb[i - i0] = fs;
-                        tb[i - i0] = cs;
-                    }
-                    worst
+            let own: Vec<usize> = (colour..m).step_by(2).collect();
+            let prange: Vec<(usize, usize)> =
+                own.iter().map(|&c| (cs[c], cs[(c + 2).min(m)])).collect();
+            let erange: Vec<(usize, usize)> = own
+                .iter()
+                .map(|&c| (start[cs[c]] as usize, start[cs[c + 1]] as usize))
+                .collect();
+            let jobs: Vec<ChunkJob> = split_ranges(&mut x, &prange)
+                .into_iter()
+                .zip(split_ranges(&mut v, &prange))
+                .zip(split_ranges(&mut w, &prange))
+                .zip(split_ranges(&mut force, &prange))
+                .zip(split_ranges(&mut torque, &prange))
+                .zip(split_ranges(&mut list.xi, &erange))
+                .zip(split_ranges(&mut list.touch, &erange))
+                .zip(&own)
+                .map(|(((((((x, v), w), f), t), xi), touch), &c)| ChunkJob {
+                    c,
+                    x,
+                    v,
+                    w,
+                    f,
+                    t,
+                    xi,
+                    touch,
                 })
-                .reduce(
-                    || (0.0, u32::MAX, u32::MAX),
-                    |a, b| {
-                        // Ties broken by ids: the result does not depend on the split.
-                        if b.0 > a.0 || (b.0 == a.0 && (b.1, b.2) < (a.1, a.2)) {
-                            b
-                        } else {
-                            a
-                        }
-                    },
-                )
-        };
+                .collect();
+            let (p, params, js, keys) = (&self.particles, &self.params, &list.j, &list.key);
+            let fin = &fin;
+            let done = run_jobs(jobs, |mut job| {
+                let c = job.c;
+                let mut out = contact_chunk(law, p, params, start, js, keys, &cs, &mut job, colour);
+                // The chunks this job completes (module notes).
+                let end = match (colour, c) {
+                    (0, 0) => cs[1] - cs[0],
+                    (0, _) => 0,
+                    _ => job.f.len(),
+                };
+                let (escaped, moved) = fin.apply(p, cs[c], &mut job, end);
+                out.escaped = escaped;
+                out.moved = moved;
+                (c, out)
+            });
+            for (c, o) in done {
+                outs[c] = o;
+            }
+        }
+        let p = &mut self.particles;
+        (p.x, p.v, p.w, p.force, p.torque) = (x, v, w, force, torque);
+        self.list.x_ref = x_ref;
+        let mut wall = [[0.0; 3]; 6];
+        let mut worst3 = (0.0, u32::MAX, u32::MAX);
+        let (mut escaped, mut moved) = (None, false);
+        for o in &outs {
+            for (w, f) in wall.iter_mut().zip(&o.wall) {
+                *w = add(*w, *f);
+            }
+            let b = o.worst;
+            // Ties broken by ids.
+            if b.0 > worst3.0 || (b.0 == worst3.0 && (b.1, b.2) < (worst3.1, worst3.2)) {
+                worst3 = b;
+            }
+            escaped = escaped.or(o.escaped);
+            moved |= o.moved;
+        }
+        self.wall_force = wall;
         let (max_ratio, worst) = (worst3.0, (worst3.1, worst3.2));
         self.max_overlap_ratio = max_ratio;
+        if matches!(after, After::KickDrift(_)) {
+            self.moved = Some(moved);
+        }
+        self.forces_valid = true;
         if max_ratio > MAX_OVERLAP_RATIO {
-            // Refuse before any particle moves.
-            self.particles.force = force;
-            self.particles.torque = torque;
             self.forces_valid = false;
             let (a, b) = worst;
             let partner = if b >= WALL_KEY0 {
@@ -517,93 +611,6 @@ impl DemSolver {
                 100.0 * MAX_OVERLAP_RATIO
             )));
         }
-
-        // Phase B.
-        let escaped = {
-            let p = &mut self.particles;
-            let (mass, diameter, inv_mass, inv_inertia) =
-                (&p.mass, &p.diameter, &p.inv_mass, &p.inv_inertia);
-            let list = &self.list;
-            let gas = &self.gas;
-            let has_gas = !gas.u.is_empty();
-            let drag = self.params.drag;
-            let damping = self.params.damping;
-            let lim = 0.25 * self.params.skin * self.params.skin;
-            let x_ref = &list.x_ref;
-            p.x.par_chunks_mut(BLOCK)
-                .zip(p.v.par_chunks_mut(BLOCK))
-                .zip(p.w.par_chunks_mut(BLOCK))
-                .zip(force.par_chunks_mut(BLOCK))
-                .zip(torque.par_chunks_mut(BLOCK))
-                .enumerate()
-                .map(|(b, ((((xb, vb), wb), fb), tb))| {
-                    let i0 = b * BLOCK;
-                    let mut out = None;
-                    let mut moved = false;
-                    for k in 0..xb.len() {
-                        let i = i0 + k;
-                        let mut fs = fb[k];
-                        let mut cs = tb[k];
-                        for &e in
-                            &list.rev[list.rev_start[i] as usize..list.rev_start[i + 1] as usize]
-                        {
-                            let pf = &list.force[e as usize];
-                            fs = sub(fs, pf.f);
-                            cs = add(cs, pf.c);
-                        }
-                        if has_gas {
-                            let d = diameter[i];
-                            let vol = PI / 6.0 * d * d * d;
-                            let slip = sub(gas.u[i], vb[k]);
-                            let beta = vol
-                                * drag.beta_per_solid(
-                                    gas.eps[i],
-                                    gas.rho[i],
-                                    gas.mu,
-                                    norm(slip),
-                                    d,
-                                );
-                            fs = axpy(fs, beta, slip);
-                            fs = axpy(fs, -vol, gas.grad_p[i]);
-                        }
-                        if damping > 0.0 {
-                            fs = axpy(fs, -damping * mass[i], vb[k]);
-                        }
-                        let ts = scale(cs, 0.5 * diameter[i]);
-                        fb[k] = fs;
-                        tb[k] = ts;
-                        match after {
-                            After::Nothing => {}
-                            After::Kick(h) => {
-                                vb[k] = axpy(vb[k], h * inv_mass[i], fs);
-                                wb[k] = axpy(wb[k], h * inv_inertia[i], ts);
-                            }
-                            After::KickDrift(h) => {
-                                let v = axpy(vb[k], h * inv_mass[i], fs);
-                                vb[k] = v;
-                                wb[k] = axpy(wb[k], h * inv_inertia[i], ts);
-                                let x = axpy(xb[k], h, v);
-                                xb[k] = x;
-                                moved |= norm2(sub(x, x_ref[i])) > lim;
-                                if out.is_none()
-                                    && (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a]))
-                                {
-                                    out = Some(i);
-                                }
-                            }
-                        }
-                    }
-                    (out, moved)
-                })
-                .reduce(|| (None, false), |a, b| (a.0.or(b.0), a.1 | b.1))
-        };
-        let (escaped, moved) = escaped;
-        if matches!(after, After::KickDrift(_)) {
-            self.moved = Some(moved);
-        }
-        self.particles.force = force;
-        self.particles.torque = torque;
-        self.forces_valid = true;
         Ok(escaped)
     }
 
@@ -827,16 +834,10 @@ impl DemSolver {
         Ok(())
     }
 
-    /// Force exerted by the particles on each wall \[N\] (x_min, x_max, y_min, y_max, z_min, z_max).
+    /// Force exerted by the particles on each wall at the last force evaluation \[N\] (x_min,
+    /// x_max, y_min, y_max, z_min, z_max).
     pub fn wall_forces(&self) -> [V3; 6] {
-        let mut out = [[0.0; 3]; 6];
-        for (&j, pf) in self.list.j.iter().zip(&self.list.force) {
-            if j >= WALL_KEY0 {
-                let w = (j - WALL_KEY0) as usize;
-                out[w] = sub(out[w], pf.f);
-            }
-        }
-        out
+        self.wall_force
     }
 
     /// Total kinetic energy (translation + rotation) \[J\].
@@ -866,4 +867,184 @@ impl DemSolver {
         }
         out
     }
+}
+
+/// The contact forces of one chunk (see [`DemSolver::forces_then_with`]): with `init`, first
+/// gravity into the forces of the chunk and the next one and zero torques; then, per block of
+/// [`BLOCK`] particles, in stages so that the sqrt and divisions of independent contacts overlap
+/// (one contact is a long chain of them): which entries touch, their geometry, the contact law,
+/// and last the forces into both particles in entry order. `job.t` collects sum n x F_t; the
+/// caller scales it by the radius.
+#[allow(clippy::too_many_arguments)]
+fn contact_chunk<L: ContactLaw>(
+    law: &L,
+    p: &Particles,
+    params: &DemParams,
+    start: &[u32],
+    js: &[u32],
+    keys: &[u32],
+    cs: &[usize],
+    job: &mut ChunkJob,
+    colour: usize,
+) -> ChunkOut {
+    let init = colour == 0;
+    let c = job.c;
+    let (x, v, w) = (&*job.x, &*job.v, &*job.w);
+    let (f, t, xi, touch) = (&mut *job.f, &mut *job.t, &mut *job.xi, &mut *job.touch);
+    let (dt, size, g) = (params.dt, params.size, params.gravity);
+    let (p0, p1) = (cs[c], cs[c + 1]);
+    let ebase = start[p0] as usize;
+    if init {
+        for (k, (fk, tk)) in f.iter_mut().zip(t.iter_mut()).enumerate() {
+            *fk = scale(g, p.mass[p0 + k]);
+            *tk = [0.0; 3];
+        }
+    }
+    let mut out = ChunkOut::default();
+    // (1/m_i + 1/m_j, m_eff, pair constants) of the last contact.
+    let mut memo = (f64::NAN, 0.0, law.pair(1.0));
+    let mut ck: Vec<u32> = Vec::new();
+    let mut cstart: Vec<usize> = Vec::with_capacity(BLOCK + 1);
+    let mut geo: Vec<Geo> = Vec::new();
+    let mut pf: Vec<(V3, V3)> = Vec::new();
+    for i0 in (p0..p1).step_by(BLOCK) {
+        let i1 = (i0 + BLOCK).min(p1);
+        // Stage 1: the touching entries, per particle in entry order, found without a branch on
+        // it (about half of the entries within the skin do not touch); the others lose history.
+        cstart.clear();
+        let (eb0, eb1) = (start[i0] as usize, start[i1] as usize);
+        ck.resize(eb1 - eb0, 0);
+        let mut nc = 0;
+        for i in i0..i1 {
+            cstart.push(nc);
+            let (s, e) = (start[i] as usize, start[i + 1] as usize);
+            let xi_i = x[i - p0];
+            let ri = 0.5 * p.diameter[i];
+            let ents = js[s..e]
+                .iter()
+                .zip(&mut xi[s - ebase..e - ebase])
+                .zip(&mut touch[s - ebase..e - ebase]);
+            for (k, ((&jj, h), tch)) in (s..e).zip(ents) {
+                let touching = if jj < WALL_KEY0 {
+                    let j = jj as usize;
+                    let rs = ri + 0.5 * p.diameter[j];
+                    norm2(sub(x[j - p0], xi_i)) < rs * rs
+                } else {
+                    let w = (jj - WALL_KEY0) as usize;
+                    let a = w / 2;
+                    let gap = if w.is_multiple_of(2) {
+                        xi_i[a]
+                    } else {
+                        size[a] - xi_i[a]
+                    };
+                    gap < ri
+                };
+                // One that stopped touching loses its spring (rare per entry, so the branch
+                // predicts well); the others are +0 already (`touch` is 0 only then).
+                if *tch > touching as u8 {
+                    *h = [0.0; 3];
+                }
+                *tch = touching as u8;
+                // Branch-free compaction: always write, advance only if touching.
+                ck[nc] = k as u32;
+                nc += touching as usize;
+            }
+        }
+        cstart.push(nc);
+        ck.truncate(nc);
+        // Stage 2: contact geometry (normal, overlap, relative contact velocity).
+        geo.clear();
+        for i in i0..i1 {
+            let xi_i = x[i - p0];
+            let vi = v[i - p0];
+            let wi = w[i - p0];
+            let ri = 0.5 * p.diameter[i];
+            let inv_i = p.inv_mass[i];
+            for &k in &ck[cstart[i - i0]..cstart[i - i0 + 1]] {
+                let jj = js[k as usize];
+                geo.push(if jj < WALL_KEY0 {
+                    let j = jj as usize;
+                    let dvec = sub(x[j - p0], xi_i);
+                    let rj = 0.5 * p.diameter[j];
+                    let rs = ri + rj;
+                    let dist = norm2(dvec).sqrt();
+                    let nrm = scale(dvec, 1.0 / dist);
+                    let rw = axpy(scale(wi, ri), rj, w[j - p0]);
+                    let vrel = add(sub(vi, v[j - p0]), cross(rw, nrm));
+                    (
+                        nrm,
+                        rs - dist,
+                        vrel,
+                        inv_i + p.inv_mass[j],
+                        2.0 * ri.min(rj),
+                    )
+                } else {
+                    let w = (jj - WALL_KEY0) as usize;
+                    let a = w / 2;
+                    let (gap, sign) = if w.is_multiple_of(2) {
+                        (xi_i[a], -1.0)
+                    } else {
+                        (size[a] - xi_i[a], 1.0)
+                    };
+                    let mut nrm = [0.0; 3];
+                    nrm[a] = sign;
+                    let rw = scale(wi, ri);
+                    let vrel = add(vi, cross(rw, nrm));
+                    (nrm, ri - gap, vrel, inv_i, 2.0 * ri)
+                });
+            }
+        }
+        // Stage 3: the contact law: force on i and n x F_t.
+        pf.resize(nc, ([0.0; 3], [0.0; 3]));
+        for ((&k, &(nrm, overlap, vrel, inv_sum, _)), pfc) in ck.iter().zip(&geo).zip(&mut pf) {
+            if inv_sum != memo.0 {
+                let m_eff = 1.0 / inv_sum;
+                memo = (inv_sum, m_eff, law.pair(m_eff));
+            }
+            let v_n = dot(vrel, nrm);
+            let v_t = axpy(vrel, -v_n, nrm);
+            let ci = ContactInput {
+                overlap,
+                v_n,
+                v_t,
+                n: nrm,
+                m_eff: memo.1,
+                dt,
+            };
+            let (f_n, f_t) = law.force_pair(&ci, &memo.2, &mut xi[k as usize - ebase]);
+            *pfc = (axpy(f_t, -f_n, nrm), cross(nrm, f_t));
+        }
+        // Stage 4: per particle in order, its contacts in entry order, into both partners.
+        for i in i0..i1 {
+            let mut fs = f[i - p0];
+            let mut ts = t[i - p0];
+            for q in cstart[i - i0]..cstart[i - i0 + 1] {
+                let k = ck[q] as usize;
+                let (fc, cc) = pf[q];
+                fs = add(fs, fc);
+                ts = add(ts, cc);
+                let jj = js[k];
+                if jj < WALL_KEY0 {
+                    let j = jj as usize - p0;
+                    f[j] = sub(f[j], fc);
+                    t[j] = add(t[j], cc);
+                } else {
+                    let w = (jj - WALL_KEY0) as usize;
+                    out.wall[w] = sub(out.wall[w], fc);
+                }
+                // The division only near a new maximum: overlap/d > worst implies, with
+                // correctly rounded operations, overlap > worst d (1 - 1e-12).
+                let (overlap, d_min) = (geo[q].1, geo[q].4);
+                if overlap > out.worst.0 * d_min * (1.0 - 1e-12) {
+                    let ratio = overlap / d_min;
+                    if ratio > out.worst.0 {
+                        out.worst = (ratio, p.id[i], keys[k]);
+                    }
+                }
+            }
+            f[i - p0] = fs;
+            t[i - p0] = ts;
+        }
+    }
+    out
 }

@@ -1,0 +1,99 @@
+//! The parallel DEM force pass: chunks that keep every pair inside one chunk or the next, and
+//! results that are bit-identical for any number of threads, through list rebuilds, re-sorts and
+//! both integrators.
+
+use hotbed::dem::contact::ContactModel;
+use hotbed::dem::linear_spring::LinearSpringDashpot;
+use hotbed::dem::{DemParams, DemSolver, Kernel, Particles};
+use hotbed::grid::Grid;
+use hotbed::scene::Integrator;
+
+const D: f64 = 0.002;
+const RHO_P: f64 = 2526.0;
+
+/// 6000 particles on a 20 x 10 x 30 lattice at 1.02 d with pseudo-random velocities up to
+/// 0.5 m/s, falling in a closed box: dense enough for many contacts, lively enough for rebuilds.
+fn solver(integrator: Integrator) -> DemSolver {
+    let size = [0.05, 0.025, 0.08];
+    let mut p = Particles::default();
+    let mut seed: u64 = 12345;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    for k in 0..30 {
+        for j in 0..10 {
+            for i in 0..20 {
+                let x = [
+                    0.6 * D + 1.02 * D * i as f64,
+                    0.6 * D + 1.02 * D * j as f64,
+                    0.6 * D + 1.02 * D * k as f64,
+                ];
+                p.push(x, D, RHO_P, 300.0, false);
+                let n = p.len() - 1;
+                p.v[n] = [rnd(), rnd(), rnd()];
+            }
+        }
+    }
+    let params = DemParams {
+        contact: ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
+            1.0e4, 3212.7, 0.9, 0.33, 0.3,
+        )),
+        drag: hotbed::dem::drag::DragModel::ErgunWenYu(hotbed::dem::drag::ErgunWenYu),
+        integrator,
+        dt: 5.0e-6,
+        gravity: [0.0, 0.0, -9.81],
+        size,
+        skin: 0.15 * D,
+        cp: 840.0,
+        damping: 0.0,
+    };
+    let kernel = Kernel::new(Grid::new([4, 2, 6], size), 1.0).unwrap();
+    DemSolver::with_params(params, p, kernel).unwrap()
+}
+
+/// Steps on a pool of `threads`; the final state (positions, velocities, spins, springs, in id
+/// order), the number of rebuilds and the fewest chunks seen.
+fn run(threads: usize, integrator: Integrator) -> (Vec<u64>, u64, usize) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut s = solver(integrator);
+        let mut fewest = usize::MAX;
+        for _ in 0..400 {
+            s.step().unwrap();
+            assert!(s.list.chunks_valid(), "a pair reaches past the next chunk");
+            fewest = fewest.min(s.list.chunks());
+        }
+        let id = s.index_of_id();
+        let p = &s.particles;
+        let mut bits = Vec::new();
+        for &i in &id {
+            for v in p.x[i].iter().chain(&p.v[i]).chain(&p.w[i]) {
+                bits.push(v.to_bits());
+            }
+        }
+        for xi in &s.list.xi {
+            bits.extend(xi.iter().map(|c| c.to_bits()));
+        }
+        (bits, s.list.builds, fewest)
+    })
+}
+
+#[test]
+fn any_thread_count_gives_the_same_bits() {
+    for integrator in [Integrator::Euler, Integrator::VelocityVerlet] {
+        let (a, builds, chunks) = run(1, integrator);
+        // The test is only worth its name if the two-colour split and the rebuilds happen.
+        assert!(chunks >= 4, "{integrator:?}: only {chunks} chunks");
+        assert!(builds >= 3, "{integrator:?}: only {builds} list builds");
+        for threads in [2, 3] {
+            let (b, _, _) = run(threads, integrator);
+            assert!(a == b, "{integrator:?}: 1 and {threads} threads differ");
+        }
+    }
+}
