@@ -221,6 +221,10 @@ enum After {
     KickDrift(f64),
 }
 
+/// Particles per stage block of the force loop: their staged contacts (~125 bytes each, ~3 per
+/// particle) stay in the L1 cache.
+const STAGE: usize = 64;
+
 /// Largest overlap allowed, as a fraction of the smaller diameter.
 pub const MAX_OVERLAP_RATIO: f64 = 0.05;
 
@@ -871,7 +875,7 @@ impl DemSolver {
 
 /// The contact forces of one chunk (see [`DemSolver::forces_then_with`]): with `init`, first
 /// gravity into the forces of the chunk and the next one and zero torques; then, per block of
-/// [`BLOCK`] particles, in stages so that the sqrt and divisions of independent contacts overlap
+/// [`STAGE`] particles, in stages so that the sqrt and divisions of independent contacts overlap
 /// (one contact is a long chain of them): which entries touch, their geometry, the contact law,
 /// and last the forces into both particles in entry order. `job.t` collects sum n x F_t; the
 /// caller scales it by the radius.
@@ -904,11 +908,10 @@ fn contact_chunk<L: ContactLaw>(
     // (1/m_i + 1/m_j, m_eff, pair constants) of the last contact.
     let mut memo = (f64::NAN, 0.0, law.pair(1.0));
     let mut ck: Vec<u32> = Vec::new();
-    let mut cstart: Vec<usize> = Vec::with_capacity(BLOCK + 1);
+    let mut cstart: Vec<usize> = Vec::with_capacity(STAGE + 1);
     let mut geo: Vec<Geo> = Vec::new();
-    let mut pf: Vec<(V3, V3)> = Vec::new();
-    for i0 in (p0..p1).step_by(BLOCK) {
-        let i1 = (i0 + BLOCK).min(p1);
+    for i0 in (p0..p1).step_by(STAGE) {
+        let i1 = (i0 + STAGE).min(p1);
         // Stage 1: the touching entries, per particle in entry order, found without a branch on
         // it (about half of the entries within the skin do not touch); the others lose history.
         cstart.clear();
@@ -994,33 +997,30 @@ fn contact_chunk<L: ContactLaw>(
                 });
             }
         }
-        // Stage 3: the contact law: force on i and n x F_t.
-        pf.resize(nc, ([0.0; 3], [0.0; 3]));
-        for ((&k, &(nrm, overlap, vrel, inv_sum, _)), pfc) in ck.iter().zip(&geo).zip(&mut pf) {
-            if inv_sum != memo.0 {
-                let m_eff = 1.0 / inv_sum;
-                memo = (inv_sum, m_eff, law.pair(m_eff));
-            }
-            let v_n = dot(vrel, nrm);
-            let v_t = axpy(vrel, -v_n, nrm);
-            let ci = ContactInput {
-                overlap,
-                v_n,
-                v_t,
-                n: nrm,
-                m_eff: memo.1,
-                dt,
-            };
-            let (f_n, f_t) = law.force_pair(&ci, &memo.2, &mut xi[k as usize - ebase]);
-            *pfc = (axpy(f_t, -f_n, nrm), cross(nrm, f_t));
-        }
-        // Stage 4: per particle in order, its contacts in entry order, into both partners.
+        // Stage 3: per particle in order, the contact law of its contacts in entry order, each
+        // force into both partners.
         for i in i0..i1 {
             let mut fs = f[i - p0];
             let mut ts = t[i - p0];
             for q in cstart[i - i0]..cstart[i - i0 + 1] {
                 let k = ck[q] as usize;
-                let (fc, cc) = pf[q];
+                let (nrm, overlap, vrel, inv_sum, _) = geo[q];
+                if inv_sum != memo.0 {
+                    let m_eff = 1.0 / inv_sum;
+                    memo = (inv_sum, m_eff, law.pair(m_eff));
+                }
+                let v_n = dot(vrel, nrm);
+                let v_t = axpy(vrel, -v_n, nrm);
+                let ci = ContactInput {
+                    overlap,
+                    v_n,
+                    v_t,
+                    n: nrm,
+                    m_eff: memo.1,
+                    dt,
+                };
+                let (f_n, f_t) = law.force_pair(&ci, &memo.2, &mut xi[k - ebase]);
+                let (fc, cc) = (axpy(f_t, -f_n, nrm), cross(nrm, f_t));
                 fs = add(fs, fc);
                 ts = add(ts, cc);
                 let jj = js[k];
