@@ -14,7 +14,17 @@ pub fn dem(
     threads: &[usize],
     steps: usize,
     liggghts_data: Option<&std::path::Path>,
+    integrator: &str,
 ) -> Result<(), String> {
+    let integrator = match integrator {
+        "euler" => crate::scene::Integrator::Euler,
+        "velocity_verlet" => crate::scene::Integrator::VelocityVerlet,
+        other => {
+            return Err(format!(
+                "--integrator: unknown integrator '{other}' (expected euler or velocity_verlet)"
+            ))
+        }
+    };
     if let Some(dir) = liggghts_data {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         for &n in particles {
@@ -25,7 +35,7 @@ pub fn dem(
             println!("wrote {} ({} particles)", f.display(), bed.len());
         }
     }
-    crate::dem::bench::print_bench(particles, threads, steps).map_err(|e| e.to_string())
+    crate::dem::bench::print_bench(particles, threads, steps, integrator).map_err(|e| e.to_string())
 }
 
 fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {

@@ -86,6 +86,10 @@ enum Bench {
         /// Also write the settled beds as LIGGGHTS data files into this folder.
         #[arg(long)]
         liggghts_data: Option<PathBuf>,
+        /// Particle integrator: euler (the seed's scheme, the scene default) or velocity_verlet
+        /// (what LIGGGHTS's fix nve/sphere does).
+        #[arg(long, default_value = "euler")]
+        integrator: String,
     },
     /// The cost of the FMI boundary: the same scene through the FMUs and in process.
     Overhead {
@@ -175,7 +179,14 @@ fn main() -> ExitCode {
                 threads,
                 steps,
                 liggghts_data,
-            } => hotbed::bench::dem(&particles, &threads, steps, liggghts_data.as_deref()),
+                integrator,
+            } => hotbed::bench::dem(
+                &particles,
+                &threads,
+                steps,
+                liggghts_data.as_deref(),
+                &integrator,
+            ),
             Bench::Overhead { scene, t_end } => {
                 hotbed::bench::overhead(scene.as_deref().unwrap_or("default"), t_end)
             }

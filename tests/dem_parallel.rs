@@ -97,3 +97,35 @@ fn any_thread_count_gives_the_same_bits() {
         }
     }
 }
+
+/// Velocity Verlet inside a communication step does the next step's opening kick and drift in
+/// the same pass as the closing kick: `advance` over 10 DEM steps must give exactly the bits of
+/// 10 separate `step` calls.
+#[test]
+fn fused_verlet_steps_match_single_steps() {
+    let mut a = solver(Integrator::VelocityVerlet);
+    let mut b = solver(Integrator::VelocityVerlet);
+    let dt = a.params.dt;
+    for _ in 0..30 {
+        a.advance(10.0 * dt, None).unwrap();
+        for _ in 0..10 {
+            b.step().unwrap();
+        }
+    }
+    assert!(b.list.builds >= 3, "only {} list builds", b.list.builds);
+    let bits = |s: &DemSolver| -> Vec<u64> {
+        let p = &s.particles;
+        s.index_of_id()
+            .iter()
+            .flat_map(|&i| {
+                p.x[i]
+                    .iter()
+                    .chain(&p.v[i])
+                    .chain(&p.w[i])
+                    .chain(&p.force[i])
+            })
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert!(bits(&a) == bits(&b), "fused and single Verlet steps differ");
+}

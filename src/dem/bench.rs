@@ -8,7 +8,7 @@ use super::particles::Particles;
 use super::solver::DemSolver;
 use super::vec3::{norm2, sub};
 use super::DemError;
-use crate::scene::Scene;
+use crate::scene::{Integrator, Scene};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -147,27 +147,35 @@ pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
     Ok((scene, p))
 }
 
-/// Time `steps` DEM steps of the settled bed on a pool of `threads` threads.
+/// Time `steps` DEM steps (rounded up to whole communication steps) of the settled bed on a
+/// pool of `threads` threads.
 pub fn bench(
     n_particles_target: usize,
     threads: usize,
     steps: usize,
+    integrator: Integrator,
 ) -> Result<BenchResult, DemError> {
-    let (scene, p) = bench_bed(n_particles_target)?;
+    let (mut scene, p) = bench_bed(n_particles_target)?;
+    scene.particles.integrator = integrator;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .map_err(|e| DemError::Setup(e.to_string()))?;
     pool.install(|| {
         let mut s = DemSolver::new(&scene, p)?;
+        // Whole communication steps of dt_fluid (10 DEM steps), as the FMU takes them.
+        let h = scene.time.dt_fluid;
+        let sub = s.substeps(h)?;
         // Warm-up: first forces, caches.
-        for _ in 0..20 {
-            s.step()?;
+        for _ in 0..2 {
+            s.advance(h, None)?;
         }
         let b0 = s.list.builds;
+        let macro_steps = steps.div_ceil(sub);
+        let steps = macro_steps * sub;
         let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            s.step()?;
+        for _ in 0..macro_steps {
+            s.advance(h, None)?;
         }
         let seconds = t0.elapsed().as_secs_f64();
         let (coordination, walls) = contacts(&s);
@@ -264,8 +272,13 @@ pub fn state_hash(p: &Particles) -> u64 {
 }
 
 /// Run the bench for the given sizes and thread counts and print a table.
-pub fn print_bench(sizes: &[usize], threads: &[usize], steps: usize) -> Result<(), DemError> {
-    println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps");
+pub fn print_bench(
+    sizes: &[usize],
+    threads: &[usize],
+    steps: usize,
+    integrator: Integrator,
+) -> Result<(), DemError> {
+    println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps, {integrator:?}");
     println!(
         "Z: mean coordination number (contacts per particle, each pair counted for both); walls: \
          wall contacts per particle; porosity in the slab 0.2-0.8 of the bed height"
@@ -286,7 +299,7 @@ pub fn print_bench(sizes: &[usize], threads: &[usize], steps: usize) -> Result<(
     for &n in sizes {
         let mut base = None;
         for &t in threads {
-            let r = bench(n, t, steps)?;
+            let r = bench(n, t, steps, integrator)?;
             let speedup = base.map(|b: f64| r.particle_steps_per_second / b);
             base.get_or_insert(r.particle_steps_per_second);
             println!(

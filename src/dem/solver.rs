@@ -104,17 +104,43 @@ impl Finish<'_> {
         job: &mut ChunkJob,
         count: usize,
     ) -> (Option<usize>, bool) {
+        // One loop per variant, so that none carries the others' branches.
+        match self.after {
+            After::Nothing => self.run::<0>(p, lo, job, count, 0.0, 0.0),
+            After::Kick(h) => self.run::<1>(p, lo, job, count, h, 0.0),
+            After::KickDrift(h) => self.run::<2>(p, lo, job, count, h, h),
+            After::KickKickDrift(h, dt) => self.run::<3>(p, lo, job, count, h, dt),
+        }
+    }
+
+    /// MODE 0: forces only; 1: kick by h; 2: kick by h, drift by dt; 3: kick twice by h, drift
+    /// by dt.
+    fn run<const MODE: u8>(
+        &self,
+        p: &Particles,
+        lo: usize,
+        job: &mut ChunkJob,
+        count: usize,
+        h: f64,
+        dt: f64,
+    ) -> (Option<usize>, bool) {
         let has_gas = !self.gas.u.is_empty();
         let gas = self.gas;
         let mut out = None;
         let mut moved = false;
+        let (x, v, w) = (
+            &mut job.x[..count],
+            &mut job.v[..count],
+            &mut job.w[..count],
+        );
+        let (f, t) = (&mut job.f[..count], &mut job.t[..count]);
         for k in 0..count {
             let i = lo + k;
-            let mut fs = job.f[k];
+            let mut fs = f[k];
             if has_gas {
                 let d = p.diameter[i];
                 let vol = PI / 6.0 * d * d * d;
-                let slip = sub(gas.u[i], job.v[k]);
+                let slip = sub(gas.u[i], v[k]);
                 let beta = vol
                     * self
                         .drag
@@ -123,27 +149,29 @@ impl Finish<'_> {
                 fs = axpy(fs, -vol, gas.grad_p[i]);
             }
             if self.damping > 0.0 {
-                fs = axpy(fs, -self.damping * p.mass[i], job.v[k]);
+                fs = axpy(fs, -self.damping * p.mass[i], v[k]);
             }
-            let ts = scale(job.t[k], 0.5 * p.diameter[i]);
-            job.f[k] = fs;
-            job.t[k] = ts;
-            match self.after {
-                After::Nothing => {}
-                After::Kick(h) => {
-                    job.v[k] = axpy(job.v[k], h * p.inv_mass[i], fs);
-                    job.w[k] = axpy(job.w[k], h * p.inv_inertia[i], ts);
-                }
-                After::KickDrift(h) => {
-                    let vk = axpy(job.v[k], h * p.inv_mass[i], fs);
-                    job.v[k] = vk;
-                    job.w[k] = axpy(job.w[k], h * p.inv_inertia[i], ts);
-                    let xk = axpy(job.x[k], h, vk);
-                    job.x[k] = xk;
-                    moved |= norm2(sub(xk, self.x_ref[i])) > self.lim;
-                    if out.is_none() && (0..3).any(|a| !(xk[a] >= 0.0 && xk[a] <= self.size[a])) {
-                        out = Some(i);
-                    }
+            let ts = scale(t[k], 0.5 * p.diameter[i]);
+            f[k] = fs;
+            t[k] = ts;
+            if MODE == 0 {
+                continue;
+            }
+            let (hm, hi) = (h * p.inv_mass[i], h * p.inv_inertia[i]);
+            let mut vk = axpy(v[k], hm, fs);
+            let mut wk = axpy(w[k], hi, ts);
+            if MODE == 3 {
+                vk = axpy(vk, hm, fs);
+                wk = axpy(wk, hi, ts);
+            }
+            v[k] = vk;
+            w[k] = wk;
+            if MODE >= 2 {
+                let xk = axpy(x[k], dt, vk);
+                x[k] = xk;
+                moved |= norm2(sub(xk, self.x_ref[i])) > self.lim;
+                if out.is_none() && (0..3).any(|a| !(xk[a] >= 0.0 && xk[a] <= self.size[a])) {
+                    out = Some(i);
                 }
             }
         }
@@ -219,6 +247,9 @@ enum After {
     Kick(f64),
     /// Kick by h, then x += v h (symplectic Euler).
     KickDrift(f64),
+    /// Velocity Verlet: the closing kick by h of this step, then already the next step's
+    /// opening kick by h and drift x += v dt (same arithmetic as the two passes apart).
+    KickKickDrift(f64, f64),
 }
 
 /// Particles per stage block of the force loop: their staged contacts (~125 bytes each, ~3 per
@@ -321,6 +352,10 @@ pub struct DemSolver {
     /// Euler step's drift (None: unknown, check). Edit positions only through a new solver or
     /// call [`DemSolver::rebuild`] after editing them.
     moved: Option<bool>,
+    /// Velocity Verlet inside a communication step only: x and v already include the next
+    /// step's opening kick and drift (false at every communication point).
+    #[serde(default)]
+    drifted: bool,
     /// Largest overlap / d of the last force evaluation.
     pub max_overlap_ratio: f64,
     /// Force of the particles on each wall at the last force evaluation \[N\] (x_min, x_max,
@@ -396,6 +431,7 @@ impl DemSolver {
             heat_rate_valid: false,
             forces_valid: false,
             moved: None,
+            drifted: false,
             max_overlap_ratio: 0.0,
             wall_force: [[0.0; 3]; 6],
             warnings,
@@ -591,7 +627,7 @@ impl DemSolver {
         self.wall_force = wall;
         let (max_ratio, worst) = (worst3.0, (worst3.1, worst3.2));
         self.max_overlap_ratio = max_ratio;
-        if matches!(after, After::KickDrift(_)) {
+        if matches!(after, After::KickDrift(_) | After::KickKickDrift(..)) {
             self.moved = Some(moved);
         }
         self.forces_valid = true;
@@ -661,6 +697,13 @@ impl DemSolver {
 
     /// One DEM step of `params.dt`.
     pub fn step(&mut self) -> Result<(), DemError> {
+        self.step_with(false)
+    }
+
+    /// One DEM step; with `fuse_next` (velocity Verlet, another step follows at once) the
+    /// force pass also does the next step's opening kick and drift, saving a pass over the
+    /// particles (the state in between is then half a step ahead, see `drifted`).
+    fn step_with(&mut self, fuse_next: bool) -> Result<(), DemError> {
         let dt = self.params.dt;
         if self.all_fixed {
             self.time += dt;
@@ -676,14 +719,27 @@ impl DemSolver {
             }
             Integrator::VelocityVerlet => {
                 if !self.forces_valid {
+                    self.drifted = false;
                     self.maybe_rebuild();
                     self.compute_forces()?;
                 }
-                if let Some(i) = self.kick_drift(0.5 * dt, dt) {
-                    return Err(self.escaped(i));
+                if !std::mem::take(&mut self.drifted) {
+                    if let Some(i) = self.kick_drift(0.5 * dt, dt) {
+                        return Err(self.escaped(i));
+                    }
                 }
                 self.maybe_rebuild();
-                self.forces_then(After::Kick(0.5 * dt))?;
+                if fuse_next {
+                    let escaped = self.forces_then(After::KickKickDrift(0.5 * dt, dt))?;
+                    self.drifted = true;
+                    if let Some(i) = escaped {
+                        self.time += dt;
+                        self.steps += 1;
+                        return Err(self.escaped(i));
+                    }
+                } else {
+                    self.forces_then(After::Kick(0.5 * dt))?;
+                }
             }
         }
         self.time += dt;
@@ -831,8 +887,8 @@ impl DemSolver {
             None => self.gas = GasAtParticles::default(),
         }
         self.heat_rate_valid = false;
-        for _ in 0..nsub {
-            self.step()?;
+        for k in 0..nsub {
+            self.step_with(k + 1 < nsub)?;
         }
         self.time = t0 + h;
         Ok(())
