@@ -11,6 +11,9 @@
 #                      CLI offers it, else LIGGGHTS settles its own (in.settle);
 #                      liggghts: always in.settle;  hotbed: require the hotbed export
 #   SKIP_HOTBED [0]    1: LIGGGHTS only
+#   INTEGRATORS ["velocity_verlet euler"]  hotbed integrators to time, one table row each
+#                      (velocity_verlet is what LIGGGHTS's fix nve/sphere does; euler is the seed's
+#                      scheme and hotbed's default)
 #   HOTBED [cargo run --release --quiet --]   e.g. HOTBED=target/release/hotbed
 set -euo pipefail
 
@@ -23,6 +26,7 @@ PROCS="${PROCS:-1 2}"
 WORK="${WORK:-$here/out}"
 BED_SOURCE="${BED_SOURCE:-auto}"
 SKIP_HOTBED="${SKIP_HOTBED:-0}"
+INTEGRATORS="${INTEGRATORS:-velocity_verlet euler}"
 # Settling in.settle: 0.15 s damped (x N/50000) + 0.05 s undamped at dt 1e-5.
 SETTLE_STEPS="${SETTLE_STEPS:-15000}"
 RELAX_STEPS="${RELAX_STEPS:-5000}"
@@ -121,18 +125,20 @@ liggghts_rate() {
     echo "$best"
 }
 
-# hotbed_rate N T: best particle-steps/s of `hotbed bench dem`, or "-" when unavailable.
-# Parses the print_bench table row "particles threads time p-steps/s ..." (4th column).
+# hotbed_rate N T G: best particle-steps/s of `hotbed bench dem` with integrator G, or "-" when
+# unavailable. Parses the print_bench table row "particles threads time p-steps/s ..." (4th column).
 hotbed_rate() {
-    local n=$1 t=$2 best=0 r out row rate
+    local n=$1 t=$2 g=$3 best=0 r out row rate
     hotbed_can --particles || { echo "-"; return 0; }
+    local flag=()
+    hotbed_can --integrator && flag=(--integrator "$g")
     for r in $(seq "$REPEAT"); do
-        out=$(hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" 2>&1) \
+        out=$(hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" "${flag[@]}" 2>&1) \
             || { echo "# hotbed bench dem failed: $out" >&2; echo "-"; return 0; }
         row=$(grep -E '^[[:space:]]*[0-9]+[[:space:]]+[0-9]+[[:space:]]+[0-9.]+[[:space:]]+[0-9.]+([eE][+-]?[0-9]+)?' <<<"$out" | tail -n 1)
         rate=$(awk '{printf "%.0f", $4}' <<<"$row")
         [ -n "$row" ] && [ -n "$rate" ] || { echo "# cannot parse hotbed output: $out" >&2; echo "-"; return 0; }
-        echo "#   hotbed: $row  (run $r, $(uptime | sed 's/.*load/load/'))" >&2
+        echo "#   hotbed ($g): $row  (run $r, $(uptime | sed 's/.*load/load/'))" >&2
         best=$(awk -v a="$best" -v b="$rate" 'BEGIN{print (b>a)?b:a}')
     done
     echo "$best"
@@ -149,15 +155,22 @@ for n in $SIZES; do
     bedfile=$(make_bed "$n")
     echo "# N=$n: timing on $bedfile" >&2
     declare -A L=() Hb=()
-    for p in $PROCS; do L[$p]=$(liggghts_rate "$n" "$p" "$bedfile"); Hb[$p]=$(hotbed_rate "$n" "$p"); done
-    rows+=("$(printf '%8s | %12s %12s %6s | %12s %12s %6s | %7s %7s' "$n" \
-        "${L[1]:--}" "${L[2]:--}" "$(ratio "${L[2]:--}" "${L[1]:--}")" \
-        "${Hb[1]:--}" "${Hb[2]:--}" "$(ratio "${Hb[2]:--}" "${Hb[1]:--}")" \
-        "$(ratio "${Hb[1]:--}" "${L[1]:--}")" "$(ratio "${Hb[2]:--}" "${L[2]:--}")")")
+    # Interleaved (LIGGGHTS, then hotbed per integrator, for each P) so that a change in the
+    # machine's load hits both codes alike.
+    for p in $PROCS; do
+        L[$p]=$(liggghts_rate "$n" "$p" "$bedfile")
+        for g in $INTEGRATORS; do Hb[$g,$p]=$(hotbed_rate "$n" "$p" "$g"); done
+    done
+    for g in $INTEGRATORS; do
+        rows+=("$(printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s' "$n" \
+            "${L[1]:--}" "${L[2]:--}" "$(ratio "${L[2]:--}" "${L[1]:--}")" "$g" \
+            "${Hb[$g,1]:--}" "${Hb[$g,2]:--}" "$(ratio "${Hb[$g,2]:--}" "${Hb[$g,1]:--}")" \
+            "$(ratio "${Hb[$g,1]:--}" "${L[1]:--}")" "$(ratio "${Hb[$g,2]:--}" "${L[2]:--}")")")
+    done
     unset L Hb
 done
 echo "# $(uptime)" >&2
 echo
 echo "particle-steps/s, best of $REPEAT, $STEPS steps, dt 2.5e-6 s (LIGGGHTS: MPI ranks; hotbed: threads)"
-printf '%8s | %12s %12s %6s | %12s %12s %6s | %7s %7s\n' N "LIGGGHTS 1" "LIGGGHTS 2" "1->2" "hotbed 1" "hotbed 2" "1->2" "hb/L 1" "hb/L 2"
+printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s\n' N "LIGGGHTS 1" "LIGGGHTS 2" "1->2" "hotbed integr." "hotbed 1" "hotbed 2" "1->2" "hb/L 1" "hb/L 2"
 for row in "${rows[@]}"; do echo "$row"; done
