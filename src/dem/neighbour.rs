@@ -73,7 +73,8 @@ pub struct SearchBox {
     pub d_max: f64,
 }
 
-/// Particles per staged work block inside a chunk.
+/// Particles per parallel work item outside the force pass (list build, gas interpolation,
+/// kick-drift); fixed, so no result depends on the thread count.
 pub const BLOCK: usize = 512;
 /// Shortest force chunk \[particles\] (below this the two-colour split costs more than it gains).
 pub const MIN_CHUNK: usize = 512;

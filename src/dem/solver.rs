@@ -214,11 +214,13 @@ fn run_jobs<J: Send, R: Send>(jobs: Vec<J>, work: impl Fn(J) -> R + Sync) -> Vec
                 *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
             }
         }
-        // Only jobs already taken are outstanding, and their threads are running them.
+        // Only jobs already taken are outstanding, and their threads are running them. Spin
+        // briefly, then yield: a yielding thread stays runnable (no wake-up cost) but gives its
+        // core away when another thread needs it (the Jacobi master steps units side by side).
         let mut spins = 0u32;
         while done.load(Ordering::Acquire) < n {
             spins += 1;
-            if spins < 1 << 16 {
+            if spins < 1 << 10 {
                 std::hint::spin_loop();
             } else {
                 std::thread::yield_now();
