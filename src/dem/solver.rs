@@ -258,6 +258,24 @@ enum After {
 /// particle) stay in the L1 cache.
 const STAGE: usize = 64;
 
+/// Kernel stencils (cell, weight) of every particle at the positions of one moment: the coupling
+/// maps the same positions up to six times per macro step (porosity, interpolation, spreading,
+/// and the next step's interpolation). Valid while `key` = (steps, list builds, N) of the solver
+/// (a step moves the particles, a build re-sorts them). A cache: never saved, never compared.
+#[derive(Clone, Debug, Default)]
+struct Stencils {
+    key: Option<(u64, u64, usize)>,
+    start: Vec<u32>,
+    cell: Vec<u32>,
+    w: Vec<f64>,
+}
+
+impl PartialEq for Stencils {
+    fn eq(&self, _: &Stencils) -> bool {
+        true
+    }
+}
+
 /// Largest overlap allowed, as a fraction of the smaller diameter.
 pub const MAX_OVERLAP_RATIO: f64 = 0.05;
 
@@ -354,6 +372,9 @@ pub struct DemSolver {
     /// Euler step's drift (None: unknown, check). Edit positions only through a new solver or
     /// call [`DemSolver::rebuild`] after editing them.
     moved: Option<bool>,
+    /// Kernel stencils at the current positions (a cache, see [`Stencils`]).
+    #[serde(skip)]
+    stencils: Stencils,
     /// Velocity Verlet inside a communication step only: x and v already include the next
     /// step's opening kick and drift (false at every communication point).
     #[serde(default)]
@@ -433,6 +454,7 @@ impl DemSolver {
             heat_rate_valid: false,
             forces_valid: false,
             moved: None,
+            stencils: Stencils::default(),
             drifted: false,
             max_overlap_ratio: 0.0,
             wall_force: [[0.0; 3]; 6],
@@ -763,21 +785,73 @@ impl DemSolver {
         Ok(n as usize)
     }
 
-    /// Interpolate the gas to the particles (weights at the current positions) and store what
-    /// the drag needs; returns the interpolated gas temperature per particle.
-    fn interpolate_gas(&mut self, gas: &GasFields) -> Vec<f64> {
-        let porosity = self.porosity();
-        let grad = self.kernel.gradient(&gas.p);
+    /// The kernel stencils of the current positions, computed if the cache is stale.
+    fn refresh_stencils(&mut self) {
+        let key = (self.steps, self.list.builds, self.particles.len());
+        if self.stencils.key == Some(key) {
+            return;
+        }
         let k = &self.kernel;
-        let p = &self.particles;
-        let n = p.len();
+        let x = &self.particles.x;
+        let blocks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = x
+            .par_chunks(BLOCK)
+            .map(|xb| {
+                let (mut count, mut cell, mut w) = (Vec::with_capacity(xb.len()), vec![], vec![]);
+                for &xi in xb {
+                    let before = cell.len();
+                    k.for_each(xi, |c, wc| {
+                        cell.push(c as u32);
+                        w.push(wc);
+                    });
+                    count.push((cell.len() - before) as u32);
+                }
+                (count, cell, w)
+            })
+            .collect();
+        let st = &mut self.stencils;
+        st.start.clear();
+        st.cell.clear();
+        st.w.clear();
+        st.start.push(0);
+        for (count, cell, w) in blocks {
+            for c in count {
+                st.start.push(st.start.last().unwrap() + c);
+            }
+            st.cell.extend_from_slice(&cell);
+            st.w.extend_from_slice(&w);
+        }
+        st.key = Some(key);
+    }
+
+    /// Call `f(cell, weight)` for every cell of particle i's kernel stencil (from the cache when
+    /// it is current; the same cells, weights and order as [`Kernel::for_each`]).
+    #[inline]
+    fn for_each_cell(&self, i: usize, mut f: impl FnMut(usize, f64)) {
+        let st = &self.stencils;
+        if st.key == Some((self.steps, self.list.builds, self.particles.len())) {
+            let (a, b) = (st.start[i] as usize, st.start[i + 1] as usize);
+            for (&c, &w) in st.cell[a..b].iter().zip(&st.w[a..b]) {
+                f(c as usize, w);
+            }
+        } else {
+            self.kernel.for_each(self.particles.x[i], f);
+        }
+    }
+
+    /// Interpolate the gas to the particles (weights at the current positions, `porosity` the
+    /// mapped field of these positions) and store what the drag needs; returns the interpolated
+    /// gas temperature per particle.
+    fn interpolate_gas(&mut self, gas: &GasFields, porosity: &[f64]) -> Vec<f64> {
+        let grad = self.kernel.gradient(&gas.p);
+        let n = self.particles.len();
+        let this = &*self;
         type Row = (V3, V3, f64, f64, f64);
         let rows: Vec<Row> = (0..n)
             .into_par_iter()
             .with_min_len(BLOCK)
             .map(|i| {
                 let mut r: Row = ([0.0; 3], [0.0; 3], 0.0, 0.0, 0.0);
-                k.for_each(p.x[i], |c, w| {
+                this.for_each_cell(i, |c, w| {
                     for (a, ga) in grad.iter().enumerate() {
                         r.0[a] += w * gas.u[a][c];
                         r.1[a] += w * ga[c];
@@ -810,7 +884,7 @@ impl DemSolver {
         let p = &self.particles;
         for i in 0..p.len() {
             let vol = p.volume(i);
-            self.kernel.for_each(p.x[i], |c, w| solid[c] += w * vol);
+            self.for_each_cell(i, |c, w| solid[c] += w * vol);
         }
         solid.iter().map(|s| 1.0 - s / vc).collect()
     }
@@ -818,11 +892,13 @@ impl DemSolver {
     /// The coupling fields for the gas from the current state and gas fields, for a macro step
     /// `dt_macro`; also fixes the particle heat rates used by the next [`DemSolver::advance`].
     pub fn coupling_fields(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
-        let _ = self.interpolate_gas(gas);
+        self.refresh_stencils();
+        let porosity = self.porosity();
+        let _ = self.interpolate_gas(gas, &porosity);
         let g = self.kernel.grid;
         let vc = g.cell_volume();
         let mut out = CouplingFields::zeros(g.cells());
-        out.porosity = self.porosity();
+        out.porosity = porosity;
         let p = &self.particles;
         let n = p.len();
         let pr = gas.mu * gas.cp / gas.k_f;
@@ -847,7 +923,7 @@ impl DemSolver {
         for (i, &(b, h)) in bh.iter().enumerate() {
             let v = p.v[i];
             let t = p.temperature[i];
-            self.kernel.for_each(p.x[i], |c, w| {
+            self.for_each_cell(i, |c, w| {
                 let wb = w * b / vc;
                 out.beta[c] += wb;
                 out.alpha[0][c] += wb * v[0];
@@ -875,7 +951,9 @@ impl DemSolver {
                 if !self.heat_rate_valid {
                     let _ = self.coupling_fields(gas, h);
                 }
-                let t_f = self.interpolate_gas(gas);
+                self.refresh_stencils();
+                let porosity = self.porosity();
+                let t_f = self.interpolate_gas(gas, &porosity);
                 let cp = self.params.cp;
                 let p = &mut self.particles;
                 let rate = &self.heat_rate;
