@@ -122,6 +122,84 @@ fn normal_restitution_and_contact_time() {
     }
 }
 
+/// Polydisperse pair: a 2 mm and a 3 mm sphere head-on (m_eff = m1 m2/(m1 + m2)), and each of
+/// them against the wall, unclipped e = 0.9 so that the damped-oscillator values are exact:
+/// restitution e and t_c = sqrt(m_eff/k_n) sqrt(pi^2 + ln^2 e), same tolerance as above
+/// (2 dt/t_c with dt = t_c/200 of the lightest contact). The relative velocity is measured
+/// along the line of centres, which the unequal radii shift off the box centre.
+#[test]
+fn unequal_spheres_restitution_and_contact_time() {
+    use hotbed::dem::contact::ContactLaw;
+    let (d1, d2) = (D, 1.5 * D);
+    let m = |d: f64| RHO_P * std::f64::consts::PI / 6.0 * d * d * d;
+    let l = law(0.9, 0.33, 0.0, false);
+    let pair = m(d1) * m(d2) / (m(d1) + m(d2));
+    let dt = l.contact_time(pair.min(m(d1))) / 200.0;
+    for integ in [Integrator::Euler, Integrator::VelocityVerlet] {
+        // Head-on pair.
+        let mut p = Particles::default();
+        p.push(
+            [0.01 - 0.5 * d1 - 1e-5, 0.01, 0.01],
+            d1,
+            RHO_P,
+            300.0,
+            false,
+        );
+        p.push(
+            [0.01 + 0.5 * d2 + 1e-5, 0.01, 0.01],
+            d2,
+            RHO_P,
+            300.0,
+            false,
+        );
+        p.v[0] = [0.6, 0.0, 0.0];
+        p.v[1] = [-0.4, 0.0, 0.0];
+        let mut s = solver(p, l.clone(), dt, integ);
+        let steps = collide(&mut s);
+        let id = s.index_of_id();
+        let e_real = (s.particles.v[id[1]][0] - s.particles.v[id[0]][0]) / 1.0;
+        let t_c = l.contact_time(pair);
+        let tol = 2.0 * dt / l.contact_time(pair.min(m(d1)));
+        println!(
+            "{integ:?} pair: e {e_real:.5}, t {:.4e} vs {t_c:.4e}",
+            steps as f64 * dt
+        );
+        assert!(
+            (e_real - 0.9).abs() < tol * 0.9,
+            "pair restitution {e_real}"
+        );
+        assert!(
+            (steps as f64 * dt - t_c).abs() < tol * t_c,
+            "pair contact time"
+        );
+        // Momentum is exchanged exactly (Newton's third law per pair force).
+        let mom = m(d1) * s.particles.v[id[0]][0] + m(d2) * s.particles.v[id[1]][0];
+        let mom0 = m(d1) * 0.6 - m(d2) * 0.4;
+        assert!(
+            (mom - mom0).abs() < 1e-12 * m(d2),
+            "momentum {mom} vs {mom0}"
+        );
+        // Each size against the floor.
+        for d in [d1, d2] {
+            let mut p = Particles::default();
+            p.push([0.01, 0.01, 0.5 * d + 1e-5], d, RHO_P, 300.0, false);
+            p.v[0] = [0.0, 0.0, -1.0];
+            let mut s = solver(p, l.clone(), dt, integ);
+            let steps = collide(&mut s);
+            let e_real = s.particles.v[0][2];
+            let t_c = l.contact_time(m(d));
+            assert!(
+                (e_real - 0.9).abs() < tol * 0.9,
+                "wall restitution {e_real}, d {d}"
+            );
+            assert!(
+                (steps as f64 * dt - t_c).abs() < tol * t_c,
+                "wall contact time, d {d}"
+            );
+        }
+    }
+}
+
 /// Oblique impact on the bottom wall (Chung & Ooi 2011 style).
 ///
 /// Gross sliding (tan(theta) = 3 > 3.5 mu (1+e) = 0.69): the friction force is mu F_n at every

@@ -14,7 +14,17 @@ const RHO_P: f64 = 2526.0;
 /// 6000 particles on a 20 x 10 x 30 lattice at 1.02 d with pseudo-random velocities up to
 /// 0.5 m/s, falling in a closed box: dense enough for many contacts, lively enough for rebuilds.
 fn solver(integrator: Integrator) -> DemSolver {
-    let size = [0.05, 0.025, 0.08];
+    solver_mix(integrator, false)
+}
+
+/// The same lattice; with `mixed`, every third particle has 1.4 d (a polydisperse bed: bins are
+/// sized by the largest, pairs carry m_eff and r_i + r_j of their own sizes).
+fn solver_mix(integrator: Integrator, mixed: bool) -> DemSolver {
+    let size = if mixed {
+        [0.06, 0.03, 0.1]
+    } else {
+        [0.05, 0.025, 0.08]
+    };
     let mut p = Particles::default();
     let mut seed: u64 = 12345;
     let mut rnd = || {
@@ -23,16 +33,19 @@ fn solver(integrator: Integrator) -> DemSolver {
             .wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
+    // Spacing 1.02 d, or 1.42 d for the mixed bed so that no pair starts overlapping.
+    let s = if mixed { 1.42 * D } else { 1.02 * D };
     for k in 0..30 {
         for j in 0..10 {
             for i in 0..20 {
                 let x = [
-                    0.6 * D + 1.02 * D * i as f64,
-                    0.6 * D + 1.02 * D * j as f64,
-                    0.6 * D + 1.02 * D * k as f64,
+                    0.75 * D + s * i as f64,
+                    0.75 * D + s * j as f64,
+                    0.75 * D + s * k as f64,
                 ];
-                p.push(x, D, RHO_P, 300.0, false);
-                let n = p.len() - 1;
+                let n = p.len();
+                let d = if mixed && n % 3 == 0 { 1.4 * D } else { D };
+                p.push(x, d, RHO_P, 300.0, false);
                 p.v[n] = [rnd(), rnd(), rnd()];
             }
         }
@@ -56,13 +69,13 @@ fn solver(integrator: Integrator) -> DemSolver {
 
 /// Steps on a pool of `threads`; the final state (positions, velocities, spins, springs, in id
 /// order), the number of rebuilds and the fewest chunks seen.
-fn run(threads: usize, integrator: Integrator) -> (Vec<u64>, u64, usize) {
+fn run(threads: usize, integrator: Integrator, mixed: bool) -> (Vec<u64>, u64, usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
-        let mut s = solver(integrator);
+        let mut s = solver_mix(integrator, mixed);
         let mut fewest = usize::MAX;
         for _ in 0..400 {
             s.step().unwrap();
@@ -86,14 +99,27 @@ fn run(threads: usize, integrator: Integrator) -> (Vec<u64>, u64, usize) {
 
 #[test]
 fn any_thread_count_gives_the_same_bits() {
-    for integrator in [Integrator::Euler, Integrator::VelocityVerlet] {
-        let (a, builds, chunks) = run(1, integrator);
+    for (integrator, mixed) in [
+        (Integrator::Euler, false),
+        (Integrator::VelocityVerlet, false),
+        (Integrator::Euler, true),
+    ] {
+        let (a, builds, chunks) = run(1, integrator, mixed);
         // The test is only worth its name if the two-colour split and the rebuilds happen.
-        assert!(chunks >= 4, "{integrator:?}: only {chunks} chunks");
-        assert!(builds >= 3, "{integrator:?}: only {builds} list builds");
+        assert!(
+            chunks >= 4,
+            "{integrator:?} mixed {mixed}: only {chunks} chunks"
+        );
+        assert!(
+            builds >= 3,
+            "{integrator:?} mixed {mixed}: only {builds} builds"
+        );
         for threads in [2, 3] {
-            let (b, _, _) = run(threads, integrator);
-            assert!(a == b, "{integrator:?}: 1 and {threads} threads differ");
+            let (b, _, _) = run(threads, integrator, mixed);
+            assert!(
+                a == b,
+                "{integrator:?} mixed {mixed}: 1 and {threads} threads differ"
+            );
         }
     }
 }
