@@ -4,13 +4,16 @@
 //! * [`particles`]: the particles as a struct of arrays (ids, position, velocity, spin,
 //!   temperature, diameter, density, fixed flag; cached mass and inertia).
 //! * [`neighbour`]: cell binning with a Verlet skin, spatial re-sorting, the half contact list with
-//!   the tangential spring history (kept across rebuilds, keyed by particle ids).
+//!   the tangential spring history (kept across rebuilds, keyed by particle ids), and the force
+//!   chunks of the parallel pass.
 //! * [`contact`] (trait) and [`linear_spring`] (Cundall-Strack spring-dashpot with Coulomb sliding;
 //!   attractive normal forces clipped to zero).
 //! * [`drag`] (trait, Ergun/Wen-Yu) and [`heat`] (Gunn, exponential-exact temperature step).
 //! * [`coupling`]: the smoothed delta kernel (hat, wall-mirrored), porosity / beta / alpha /
 //!   heat fields, gas -> particle interpolation with the same weights.
-//! * [`solver`]: [`DemSolver`], forces, the Euler and velocity-Verlet integrators, sub-stepping.
+//! * [`solver`]: [`DemSolver`], forces (each pair force applied to both particles, even chunks
+//!   then odd ones: the same bits for any thread count), the Euler and velocity-Verlet
+//!   integrators fused into the force pass, sub-stepping, cached kernel stencils.
 //! * [`bed`]: filling, lattices, saving and loading beds (`bed.dat` in an FMU's resources).
 //! * [`unit`]: [`DemUnit`], the FMI co-simulation unit `hotbed_dem`.
 //! * [`bench`]: throughput and memory figures on a settled bed; LIGGGHTS data export.
