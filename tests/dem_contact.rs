@@ -337,3 +337,30 @@ fn energy_bounded_without_damping() {
     );
     assert!(worst < 1e-3);
 }
+
+/// Too hard an impact for the stiffness: two spheres meeting at 20 m/s overlap by about
+/// v sqrt(m_eff/k_n) = 0.45 d > 5 % d. The step is refused with an error naming both particles
+/// and the time, and the overlap found is reported.
+#[test]
+fn excessive_overlap_is_an_error_naming_the_pair() {
+    let l = law(0.9, 0.33, 0.1, true);
+    let dt = {
+        use hotbed::dem::contact::ContactLaw;
+        l.contact_time(0.5 * mass()) / 50.0
+    };
+    let mut p = Particles::default();
+    p.push([0.01 - 0.5 * D - 1e-6, 0.01, 0.01], D, RHO_P, 300.0, false);
+    p.push([0.01 + 0.5 * D + 1e-6, 0.01, 0.01], D, RHO_P, 300.0, false);
+    p.v[0] = [10.0, 0.0, 0.0];
+    p.v[1] = [-10.0, 0.0, 0.0];
+    let mut s = solver(p, l, dt, Integrator::Euler);
+    let e = (0..1000)
+        .find_map(|_| s.step().err())
+        .expect("the overlap limit was never hit");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("particle 0 overlaps particle 1") && msg.contains("t = "),
+        "{msg}"
+    );
+    assert!(s.max_overlap_ratio > 0.05, "{}", s.max_overlap_ratio);
+}
