@@ -1009,12 +1009,12 @@ impl DemSolver {
     }
 }
 
-/// The contact forces of one chunk (see [`DemSolver::forces_then_with`]): with `init`, first
-/// gravity into the forces of the chunk and the next one and zero torques; then, per block of
-/// [`STAGE`] particles, in stages so that the sqrt and divisions of independent contacts overlap
-/// (one contact is a long chain of them): which entries touch, their geometry, the contact law,
-/// and last the forces into both particles in entry order. `job.t` collects sum n x F_t; the
-/// caller scales it by the radius.
+/// The contact forces of one chunk (see [`DemSolver::forces_then_with`]): in the even colour
+/// (`colour` 0), first gravity into the forces of the chunk and the next one and zero torques;
+/// then, per block of [`STAGE`] particles, in three stages so that the sqrt and divisions of
+/// independent contacts overlap (one contact is a long chain of them): which entries touch,
+/// their geometry, then per particle in entry order the contact law and the force into both
+/// particles. `job.t` collects sum n x F_t; [`Finish`] scales it by the radius.
 #[allow(clippy::too_many_arguments)]
 fn contact_chunk<L: ContactLaw>(
     law: &L,
