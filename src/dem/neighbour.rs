@@ -150,14 +150,15 @@ impl NeighbourList {
         // Bin order: the axis the particles span the fewest bins along runs fastest, the one
         // they span the most slowest, so that the index distance of neighbouring bins (and with
         // it the force chunks) is smallest: a shallow bed in a tall box sorts along its width.
-        let (lo_x, hi_x) =
-            p.x.iter()
-                .fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(l, h), x| {
-                    (
-                        std::array::from_fn(|a| l[a].min(x[a])),
-                        std::array::from_fn(|a| h[a].max(x[a])),
-                    )
-                });
+        let (lo_x, hi_x) = p
+            .x
+            .iter()
+            .fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(l, h), x| {
+                (
+                    std::array::from_fn(|a| l[a].min(x[a])),
+                    std::array::from_fn(|a| h[a].max(x[a])),
+                )
+            });
         let spanned: [usize; 3] =
             std::array::from_fn(|a| bin_of(hi_x)[a].saturating_sub(bin_of(lo_x)[a]) + 1);
         let mut o = [0usize, 1, 2];
