@@ -4,8 +4,7 @@
 //! * Bins of size >= d_max + skin; a particle's candidates are the particles in the 27 bins
 //!   around it. The list holds every pair closer than r_i + r_j + skin and every wall closer than
 //!   r_i + skin; it is rebuilt when some particle moved more than skin/2 since the last build.
-//! * At a rebuild the particles are re-sorted by bin (counting sort) for cache locality, the axis
-//!   along which the particles span the most bins slowest.
+//! * At a rebuild the particles are re-sorted by bin (counting sort) for cache locality.
 //! * **Half list by index**: particle i lists partner j only if i < j in the current order (walls
 //!   always, after its particles). The force loop applies each pair force to both particles
 //!   (Newton's third law), so nothing is gathered afterwards.
@@ -147,23 +146,7 @@ impl NeighbourList {
         let bin_of = |x: V3| -> [usize; 3] {
             std::array::from_fn(|a| ((x[a] / bs[a]).floor().max(0.0) as usize).min(nb[a] - 1))
         };
-        // Bin order: the axis the particles span the fewest bins along runs fastest, the one
-        // they span the most slowest, so that the index distance of neighbouring bins (and with
-        // it the force chunks) is smallest: a shallow bed in a tall box sorts along its width.
-        let (lo_x, hi_x) = p
-            .x
-            .iter()
-            .fold(([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]), |(l, h), x| {
-                (
-                    std::array::from_fn(|a| l[a].min(x[a])),
-                    std::array::from_fn(|a| h[a].max(x[a])),
-                )
-            });
-        let spanned: [usize; 3] =
-            std::array::from_fn(|a| bin_of(hi_x)[a].saturating_sub(bin_of(lo_x)[a]) + 1);
-        let mut o = [0usize, 1, 2];
-        o.sort_by_key(|&a| (spanned[a], a));
-        let flat = |b: [usize; 3]| b[o[0]] + nb[o[0]] * (b[o[1]] + nb[o[1]] * b[o[2]]);
+        let flat = |b: [usize; 3]| b[0] + nb[0] * (b[1] + nb[1] * b[2]);
         let bins: Vec<u32> = p.x.par_iter().map(|&x| flat(bin_of(x)) as u32).collect();
         let nbins = nb[0] * nb[1] * nb[2];
         // Counting sort by bin (stable: equal bins keep their order, so it is deterministic).
@@ -214,11 +197,11 @@ impl NeighbourList {
                     let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
                     let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
                     // Bins in increasing flat order: the partners come out sorted by index.
-                    for c2 in lo[o[2]]..=hi[o[2]] {
-                        for c1 in lo[o[1]]..=hi[o[1]] {
-                            let row = nb[o[0]] * (c1 + nb[o[1]] * c2);
-                            let s = (bin_start[row + lo[o[0]]] as usize).max(i + 1);
-                            let e = bin_start[row + hi[o[0]] + 1] as usize;
+                    for bz in lo[2]..=hi[2] {
+                        for by in lo[1]..=hi[1] {
+                            let row = nb[0] * (by + nb[1] * bz);
+                            let s = (bin_start[row + lo[0]] as usize).max(i + 1);
+                            let e = bin_start[row + hi[0] + 1] as usize;
                             for j in s..e {
                                 if p.fixed[i] && p.fixed[j] {
                                     continue;
