@@ -170,7 +170,7 @@ impl Finish<'_> {
                 let xk = axpy(x[k], dt, vk);
                 x[k] = xk;
                 moved |= norm2(sub(xk, self.x_ref[i])) > self.lim;
-                if out.is_none() && (0..3).any(|a| !(xk[a] >= 0.0 && xk[a] <= self.size[a])) {
+                if out.is_none() && outside(xk, self.size) {
                     out = Some(i);
                 }
             }
@@ -258,22 +258,30 @@ enum After {
 /// particle) stay in the L1 cache.
 const STAGE: usize = 64;
 
-/// Kernel stencils (cell, weight) of every particle at the positions of one moment: the coupling
-/// maps the same positions up to six times per macro step (porosity, interpolation, spreading,
-/// and the next step's interpolation). Valid while `key` = (steps, list builds, N) of the solver
-/// (a step moves the particles, a build re-sorts them). A cache: never saved, never compared.
+/// Kernel stencils (cell, weight) of every particle at the positions of one moment, and the
+/// porosity field they map: the coupling maps the same positions up to six times per macro step
+/// (porosity, interpolation, spreading, and the next step's interpolation). Valid while `key` =
+/// (steps, list builds, N) of the solver (a step moves the particles, a build re-sorts them). A
+/// cache: never saved, never compared.
 #[derive(Clone, Debug, Default)]
 struct Stencils {
     key: Option<(u64, u64, usize)>,
     start: Vec<u32>,
     cell: Vec<u32>,
     w: Vec<f64>,
+    porosity: Vec<f64>,
 }
 
 impl PartialEq for Stencils {
     fn eq(&self, _: &Stencils) -> bool {
         true
     }
+}
+
+/// Whether centre `x` lies outside the box [0, size] (NaN counts as outside).
+#[inline]
+fn outside(x: V3, size: V3) -> bool {
+    (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a]))
 }
 
 /// Largest overlap allowed, as a fraction of the smaller diameter.
@@ -383,7 +391,7 @@ pub struct DemSolver {
     pub max_overlap_ratio: f64,
     /// Force of the particles on each wall at the last force evaluation \[N\] (x_min, x_max,
     /// y_min, y_max, z_min, z_max).
-    pub wall_force: [V3; 6],
+    wall_force: [V3; 6],
     /// Time-step warnings found at construction.
     pub warnings: Vec<String>,
     all_fixed: bool,
@@ -407,13 +415,11 @@ impl DemSolver {
         let all_fixed = particles.fixed.iter().all(|f| *f);
         let mut warnings = Vec::new();
         for (i, x) in particles.x.iter().enumerate() {
-            for a in 0..3 {
-                if !(x[a] >= 0.0 && x[a] <= params.size[a]) {
-                    return Err(DemError::Setup(format!(
-                        "particle {} at ({:.6e}, {:.6e}, {:.6e}) m lies outside the box {:?} m",
-                        particles.id[i], x[0], x[1], x[2], params.size
-                    )));
-                }
+            if outside(*x, params.size) {
+                return Err(DemError::Setup(format!(
+                    "particle {} at ({:.6e}, {:.6e}, {:.6e}) m lies outside the box {:?} m",
+                    particles.id[i], x[0], x[1], x[2], params.size
+                )));
             }
         }
         if !all_fixed && !particles.is_empty() {
@@ -710,7 +716,7 @@ impl DemSolver {
                     wb[k] = axpy(wb[k], h * ii[i], t[i]);
                     let x = axpy(xb[k], dt, v);
                     xb[k] = x;
-                    if out.is_none() && (0..3).any(|a| !(x[a] >= 0.0 && x[a] <= size[a])) {
+                    if out.is_none() && outside(x, size) {
                         out = Some(i);
                     }
                 }
@@ -787,8 +793,7 @@ impl DemSolver {
 
     /// The kernel stencils of the current positions, computed if the cache is stale.
     fn refresh_stencils(&mut self) {
-        let key = (self.steps, self.list.builds, self.particles.len());
-        if self.stencils.key == Some(key) {
+        if self.stencils_current() {
             return;
         }
         let k = &self.kernel;
@@ -820,7 +825,17 @@ impl DemSolver {
             st.cell.extend_from_slice(&cell);
             st.w.extend_from_slice(&w);
         }
-        st.key = Some(key);
+        self.stencils.key = Some(self.stencil_key());
+        self.stencils.porosity = self.mapped_porosity();
+    }
+
+    /// What the stencil cache must match: it is stale after a step or a list build.
+    fn stencil_key(&self) -> (u64, u64, usize) {
+        (self.steps, self.list.builds, self.particles.len())
+    }
+
+    fn stencils_current(&self) -> bool {
+        self.stencils.key == Some(self.stencil_key())
     }
 
     /// Call `f(cell, weight)` for every cell of particle i's kernel stencil (from the cache when
@@ -828,7 +843,7 @@ impl DemSolver {
     #[inline]
     fn for_each_cell(&self, i: usize, mut f: impl FnMut(usize, f64)) {
         let st = &self.stencils;
-        if st.key == Some((self.steps, self.list.builds, self.particles.len())) {
+        if self.stencils_current() {
             let (a, b) = (st.start[i] as usize, st.start[i + 1] as usize);
             for (&c, &w) in st.cell[a..b].iter().zip(&st.w[a..b]) {
                 f(c as usize, w);
@@ -838,10 +853,11 @@ impl DemSolver {
         }
     }
 
-    /// Interpolate the gas to the particles (weights at the current positions, `porosity` the
-    /// mapped field of these positions) and store what the drag needs; returns the interpolated
-    /// gas temperature per particle.
-    fn interpolate_gas(&mut self, gas: &GasFields, porosity: &[f64]) -> Vec<f64> {
+    /// Interpolate the gas and the porosity to the particles (weights at the current positions)
+    /// and store what the drag needs; returns the interpolated gas temperature per particle.
+    fn interpolate_gas(&mut self, gas: &GasFields) -> Vec<f64> {
+        self.refresh_stencils();
+        let porosity = &self.stencils.porosity;
         let grad = self.kernel.gradient(&gas.p);
         let n = self.particles.len();
         let this = &*self;
@@ -878,6 +894,14 @@ impl DemSolver {
 
     /// Porosity field of the current particles (true mapped value, not clamped).
     pub fn porosity(&self) -> Vec<f64> {
+        if self.stencils_current() {
+            self.stencils.porosity.clone()
+        } else {
+            self.mapped_porosity()
+        }
+    }
+
+    fn mapped_porosity(&self) -> Vec<f64> {
         let g = &self.kernel.grid;
         let vc = g.cell_volume();
         let mut solid = vec![0.0; g.cells()];
@@ -892,13 +916,11 @@ impl DemSolver {
     /// The coupling fields for the gas from the current state and gas fields, for a macro step
     /// `dt_macro`; also fixes the particle heat rates used by the next [`DemSolver::advance`].
     pub fn coupling_fields(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
-        self.refresh_stencils();
-        let porosity = self.porosity();
-        let _ = self.interpolate_gas(gas, &porosity);
+        let _ = self.interpolate_gas(gas);
         let g = self.kernel.grid;
         let vc = g.cell_volume();
         let mut out = CouplingFields::zeros(g.cells());
-        out.porosity = porosity;
+        out.porosity = self.stencils.porosity.clone();
         let p = &self.particles;
         let n = p.len();
         let pr = gas.mu * gas.cp / gas.k_f;
@@ -951,9 +973,7 @@ impl DemSolver {
                 if !self.heat_rate_valid {
                     let _ = self.coupling_fields(gas, h);
                 }
-                self.refresh_stencils();
-                let porosity = self.porosity();
-                let t_f = self.interpolate_gas(gas, &porosity);
+                let t_f = self.interpolate_gas(gas);
                 let cp = self.params.cp;
                 let p = &mut self.particles;
                 let rate = &self.heat_rate;

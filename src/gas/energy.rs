@@ -35,10 +35,7 @@ impl GasSolver {
             for tc in 1..=lay.n[c] {
                 for tb in 1..=lay.n[b] {
                     for xa in 0..=n {
-                        let mut x = [0; 3];
-                        x[a] = xa;
-                        x[b] = tb;
-                        x[c] = tc;
+                        let x = Layout::point(a, xa, tb, tc);
                         let i = lay.idx(x[0], x[1], x[2]);
                         let f = s.flux[a][i];
                         let lo2 = (xa >= 1).then(|| s.t[i - sa]);
@@ -47,10 +44,7 @@ impl GasSolver {
                         w.face[a][i] = f * cp * tf;
                     }
                     if self.periodic[a] {
-                        let mut x = [0; 3];
-                        x[b] = tb;
-                        x[c] = tc;
-                        x[a] = n;
+                        let mut x = Layout::point(a, n, tb, tc);
                         let hn = w.face[a][lay.idx(x[0], x[1], x[2])];
                         x[a] = 0;
                         w.face[a][lay.idx(x[0], x[1], x[2])] = hn;

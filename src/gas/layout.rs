@@ -99,6 +99,17 @@ impl Layout {
             _ => [0, 1],
         }
     }
+    /// Padded coordinates with `xa` along axis `a` and `tb`, `tc` along its tangential axes
+    /// (in [`Layout::tangential`] order).
+    #[inline]
+    pub fn point(a: usize, xa: usize, tb: usize, tc: usize) -> [usize; 3] {
+        let [b, c] = Self::tangential(a);
+        let mut x = [0; 3];
+        x[a] = xa;
+        x[b] = tb;
+        x[c] = tc;
+        x
+    }
     /// Cells on face `f` (0 = x_min, 1 = x_max, ... 5 = z_max).
     pub fn face_cells(&self, f: usize) -> usize {
         let [b, c] = Self::tangential(f / 2);

@@ -50,10 +50,7 @@ impl GasSolver {
             for tc in 1..=lay.n[c] {
                 for tb in 1..=lay.n[b] {
                     for xa in [0, na] {
-                        let mut x = [0; 3];
-                        x[a] = xa;
-                        x[b] = tb;
-                        x[c] = tc;
+                        let x = Layout::point(a, xa, tb, tc);
                         let i = lay.idx(x[0], x[1], x[2]);
                         let side = usize::from(xa == na);
                         w.ustar[a][i] = s.u[a][i];
@@ -83,10 +80,7 @@ impl GasSolver {
             for xc_ in 1..=lay.n[c] {
                 for xb_ in 1..=lay.n[b] {
                     for xa in 1..=hi_a {
-                        let mut x = [0; 3];
-                        x[a] = xa;
-                        x[b] = xb_;
-                        x[c] = xc_;
+                        let x = Layout::point(a, xa, xb_, xc_);
                         let i = lay.idx(x[0], x[1], x[2]);
                         let r = (x[0] - 1) + d[0] * ((x[1] - 1) + d[1] * (x[2] - 1));
                         let (cl, cr) = (i, i + sa);
@@ -198,10 +192,7 @@ impl GasSolver {
             for xc_ in 1..=lay.n[c] {
                 for xb_ in 1..=lay.n[b] {
                     for xa in 1..=hi_a {
-                        let mut x = [0; 3];
-                        x[a] = xa;
-                        x[b] = xb_;
-                        x[c] = xc_;
+                        let x = Layout::point(a, xa, xb_, xc_);
                         let i = lay.idx(x[0], x[1], x[2]);
                         let r = (x[0] - 1) + d[0] * ((x[1] - 1) + d[1] * (x[2] - 1));
                         w.ustar[a][i] = w.xf[a][r];

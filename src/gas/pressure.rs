@@ -61,10 +61,7 @@ impl GasSolver {
             for tc in 1..=lay.n[c] {
                 for tb in 1..=lay.n[b] {
                     for xa in lo..=top {
-                        let mut x = [0; 3];
-                        x[a] = xa;
-                        x[b] = tb;
-                        x[c] = tc;
+                        let x = Layout::point(a, xa, tb, tc);
                         let i = lay.idx(x[0], x[1], x[2]);
                         let w = &self.w;
                         let (g, fs, rf) = match self.face_class(a, x, i) {
@@ -85,10 +82,7 @@ impl GasSolver {
                     }
                     if self.periodic[a] {
                         // face 0 is face n
-                        let mut x = [0; 3];
-                        x[b] = tb;
-                        x[c] = tc;
-                        x[a] = lay.n[a];
+                        let mut x = Layout::point(a, lay.n[a], tb, tc);
                         let i_n = lay.idx(x[0], x[1], x[2]);
                         x[a] = 0;
                         let i0 = lay.idx(x[0], x[1], x[2]);
@@ -269,10 +263,7 @@ impl GasSolver {
             for tc in 1..=lay.n[c] {
                 for tb in 1..=lay.n[b] {
                     for xa in lo..=lay.n[a] {
-                        let mut x = [0; 3];
-                        x[a] = xa;
-                        x[b] = tb;
-                        x[c] = tc;
+                        let x = Layout::point(a, xa, tb, tc);
                         let i = lay.idx(x[0], x[1], x[2]);
                         let class = self.face_class(a, x, i);
                         let s = &mut self.state;

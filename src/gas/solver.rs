@@ -462,10 +462,7 @@ impl GasSolver {
             };
             for tc in 1..=lay.n[c] {
                 for tb in 1..=lay.n[b] {
-                    let mut x = [0; 3];
-                    x[b] = tb;
-                    x[c] = tc;
-                    x[a] = g;
+                    let mut x = Layout::point(a, g, tb, tc);
                     let ig = lay.idx(x[0], x[1], x[2]);
                     if periodic[a] {
                         x[a] = opp;
