@@ -3,8 +3,16 @@
 //!
 //! ```toml
 //! t_end = 0.01          # s
-//! step = 2.5e-5         # macro step, s
+//! step = 2.5e-5         # macro step, s (the last one is shortened to end at t_end)
 //! scheme = "gauss_seidel"   # jacobi | gauss_seidel (units in the order listed) | iterative | ...
+//! # Optional scheme options (defaults as in a scene's [coupling]):
+//! extrapolate = false   # jacobi / gauss_seidel: extrapolate Real inputs linearly
+//! relaxation = "aitken" # iterative: "constant" or "aitken"
+//! omega = 0.5           # iterative: relaxation factor in (0, 1]
+//! tolerance = 1e-6      # iterative: scaled residual that ends a step's iterations
+//! max_iterations = 10   # iterative: iterations per step at most
+//! # Optional: what cosim.csv records (default: every output element of blocks up to 64).
+//! record = ["gas.gas_mass", "dem.porosity[17]"]
 //! [[unit]]
 //! name = "dem"
 //! fmu = "fmus/hotbed_dem.fmu"    # relative to this file
@@ -15,30 +23,63 @@
 //! [[connection]]
 //! from = "gas.T_gas"
 //! to = "dem.T_gas"
-//! # Optional parameters, set before initialisation: Real, Integer, Boolean or String.
+//! # Optional parameters, set before initialisation: Real (a number), Integer (an integer),
+//! # Enumeration (an integer or an item name), Boolean (true / false) or String.
 //! [parameters]
 //! "dem.vtk_interval" = 0.0
 //! ```
 //!
-//! Writes `<out>/cosim.csv` with every scalar Real output of every unit after each macro step.
+//! Variables of every base type connect (output -> input of the same base type; Enumeration is
+//! Integer) and are recorded. A name is a variable (`x`, or one element `y[2]` of an array) or
+//! the base name of a block of consecutive value references (`porosity`, all its elements).
+//!
+//! Writes `<out>/cosim.csv` (header `t,unit.variable,...`, one column per recorded element under
+//! its own name, so `y[1]` and `y[2]` keep their indices; Booleans as 1 / 0) at t = 0 and after
+//! each macro step. A unit that asks to end the simulation (fmi2Discard with fmi2Terminated)
+//! ends the run cleanly at its last successful time, as fmpy does; fmi2Terminate is called on
+//! every unit before it is freed.
 
 use crate::master::coupling::{Connections, System};
 use crate::master::schemes::scheme_from_name;
-use crate::master::unit::{real_blocks, vr_of, CoSimUnit};
+use crate::master::unit::{base_name, blocks, resolve, Block, CoSimUnit};
 use crate::master::MasterError;
-use modeldescription::BaseType;
+use modeldescription::{BaseType, Causality};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
+
+/// Output blocks of at most this many elements are recorded element by element in cosim.csv
+/// by default (`y[1]`, `y[2]`, ...); larger ones are field blocks, recorded only when named
+/// in `record`.
+pub const RECORD_BLOCK_LIMIT: usize = 64;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SystemFile {
-    /// End time \[s\].
+    /// End time \[s\]. The last macro step is shortened to end there exactly.
     pub t_end: f64,
     /// Macro step \[s\].
     pub step: f64,
     #[serde(default = "default_scheme")]
     pub scheme: String,
+    /// Extrapolate Real inputs linearly from the last two exchanges (jacobi, gauss_seidel).
+    #[serde(default)]
+    pub extrapolate: Option<bool>,
+    /// Iterative scheme: "constant" or "aitken".
+    #[serde(default)]
+    pub relaxation: Option<String>,
+    /// Iterative scheme: relaxation factor (the start value for Aitken), in (0, 1].
+    #[serde(default)]
+    pub omega: Option<f64>,
+    /// Iterative scheme: scaled residual at which a macro step's iteration stops.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Iterative scheme: iterations per macro step at most.
+    #[serde(default)]
+    pub max_iterations: Option<usize>,
+    /// What cosim.csv records, `unit.variable` or `unit.block` each; default every output
+    /// variable of blocks up to [`RECORD_BLOCK_LIMIT`] elements.
+    #[serde(default)]
+    pub record: Option<Vec<String>>,
     #[serde(rename = "unit")]
     pub units: Vec<UnitSpec>,
     #[serde(default, rename = "connection")]
@@ -77,16 +118,155 @@ pub fn load(path: &Path) -> Result<SystemFile, String> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
     let sys: SystemFile = toml::from_str(&text).map_err(|e| format!("{file}: {e}"))?;
-    if !(sys.step > 0.0 && sys.t_end >= sys.step) {
-        return Err(format!(
-            "{file}: step = {} and t_end = {}: need 0 < step <= t_end",
-            sys.step, sys.t_end
-        ));
+    if !(sys.step > 0.0 && sys.step.is_finite()) {
+        return Err(format!("{file}: step = {}: need 0 < step", sys.step));
+    }
+    if !(sys.t_end > 0.0 && sys.t_end.is_finite()) {
+        return Err(format!("{file}: t_end = {}: need 0 < t_end", sys.t_end));
     }
     if sys.units.is_empty() {
         return Err(format!("{file}: no [[unit]]"));
     }
     Ok(sys)
+}
+
+/// The scheme options of a system file over the defaults.
+pub fn coupling(spec: &SystemFile, scheme: &str) -> crate::scene::Coupling {
+    let mut c = crate::scene::Coupling {
+        scheme: scheme.to_string(),
+        ..Default::default()
+    };
+    if let Some(x) = spec.extrapolate {
+        c.extrapolate = x;
+    }
+    if let Some(x) = &spec.relaxation {
+        c.relaxation = x.clone();
+    }
+    if let Some(x) = spec.omega {
+        c.omega = x;
+    }
+    if let Some(x) = spec.tolerance {
+        c.tolerance = x;
+    }
+    if let Some(x) = spec.max_iterations {
+        c.max_iterations = x;
+    }
+    c
+}
+
+/// The communication points `0 = t_0 < t_1 < ... < t_n = t_end`: whole steps, the last one
+/// shortened so that it ends at `t_end` exactly (a remainder below 1e-9 steps is merged into
+/// the step before, so no step is a rounding artefact). Each point is `k * step`, not a sum, so
+/// no error accumulates.
+pub fn communication_points(t_end: f64, step: f64) -> Vec<f64> {
+    let mut pts = vec![0.0];
+    let mut k = 1u64;
+    loop {
+        let t = k as f64 * step;
+        if t >= t_end - 1e-9 * step {
+            pts.push(t_end);
+            return pts;
+        }
+        pts.push(t);
+        k += 1;
+    }
+}
+
+/// One recorded column: unit, header, base type, value reference.
+struct Column {
+    unit: usize,
+    header: String,
+    ty: BaseType,
+    vr: u32,
+}
+
+/// Every element of `b` as (name, value reference), with its model-description name.
+fn element_columns(u: &dyn CoSimUnit, k: usize, b: &Block, out: &mut Vec<Column>) {
+    let md = u.description();
+    for v in md.model_variables.iter().filter(|v| {
+        v.base_type() == b.ty
+            && v.value_reference >= b.first_vr
+            && v.value_reference < b.first_vr + b.len as u32
+            && (v.name == b.name || base_name(&v.name) == b.name)
+    }) {
+        out.push(Column {
+            unit: k,
+            header: format!("{}.{}", u.name(), v.name),
+            ty: b.ty,
+            vr: v.value_reference,
+        });
+    }
+}
+
+fn columns(
+    file: &str,
+    units: &[Box<dyn CoSimUnit>],
+    record: &Option<Vec<String>>,
+) -> Result<Vec<Column>, String> {
+    let mut cols = Vec::new();
+    match record {
+        None => {
+            for (k, u) in units.iter().enumerate() {
+                for b in blocks(u.description()).values() {
+                    if b.causality == Causality::Output && b.len <= RECORD_BLOCK_LIMIT {
+                        element_columns(u.as_ref(), k, b, &mut cols);
+                    }
+                }
+            }
+        }
+        Some(list) => {
+            for item in list {
+                let (un, vn) = split(file, "record", item)?;
+                let k = units
+                    .iter()
+                    .position(|u| u.name() == un)
+                    .ok_or_else(|| format!("{file}: record: \"{item}\": no unit named `{un}`"))?;
+                let b = resolve(units[k].description(), vn).ok_or_else(|| {
+                    format!("{file}: record: \"{item}\": `{un}` has no variable or block `{vn}`")
+                })?;
+                element_columns(units[k].as_ref(), k, &b, &mut cols);
+            }
+        }
+    }
+    Ok(cols)
+}
+
+/// A CSV field: numbers as they are, booleans 1/0, strings quoted when they need it.
+fn csv_string(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+fn row(sys: &mut System, cols: &[Column], t: f64, csv: &mut String) -> Result<(), MasterError> {
+    csv.push_str(&format!("{t}"));
+    for c in cols {
+        let u = &mut sys.units[c.unit];
+        let cell = match c.ty {
+            BaseType::Real => {
+                let mut v = [0.0];
+                u.get_real(&[c.vr], &mut v)?;
+                format!("{}", v[0])
+            }
+            BaseType::Integer => {
+                let mut v = [0];
+                u.get_integer(&[c.vr], &mut v)?;
+                format!("{}", v[0])
+            }
+            BaseType::Boolean => {
+                let mut v = [false];
+                u.get_boolean(&[c.vr], &mut v)?;
+                (if v[0] { "1" } else { "0" }).to_string()
+            }
+            BaseType::String => csv_string(&u.get_strings(&[c.vr])?.pop().unwrap_or_default()),
+        };
+        csv.push(',');
+        csv.push_str(&cell);
+    }
+    csv.push('\n');
+    Ok(())
 }
 
 /// Open, connect, parameterise and run a system file; returns the CSV path.
@@ -134,50 +314,51 @@ pub fn run(path: &Path, out: &Path, scheme: Option<&str>) -> Result<PathBuf, Str
         set_parameter(u.as_mut(), vn, value)
             .map_err(|e| format!("{file}: parameters.\"{key}\" = {value}: {e}"))?;
     }
-    let mut coupling = crate::scene::Coupling::default();
     let name = scheme.unwrap_or(&spec.scheme);
-    coupling.scheme = name.to_string();
-    let mut sch = scheme_from_name(name, &sys.units, &coupling).map_err(|e| e.to_string())?;
+    let coupling = coupling(&spec, name);
+    let mut sch =
+        scheme_from_name(name, &sys.units, &coupling).map_err(|e| format!("{file}: {e}"))?;
+    sch.prepare(&mut sys).map_err(|e| format!("{file}: {e}"))?;
     for u in sys.units.iter_mut() {
         u.setup(0.0, Some(spec.t_end)).map_err(|e| e.to_string())?;
         u.enter_init().map_err(|e| e.to_string())?;
         u.exit_init().map_err(|e| e.to_string())?;
     }
-    // Every scalar Real output of every unit.
-    let mut cols: Vec<(usize, String, u32)> = Vec::new();
-    for (k, u) in sys.units.iter().enumerate() {
-        for (n, b) in real_blocks(u.description()) {
-            if b.len == 1 && b.causality == modeldescription::Causality::Output {
-                cols.push((k, format!("{}.{n}", u.name()), b.first_vr));
-            }
-        }
-    }
+    let cols = columns(&file, &sys.units, &spec.record)?;
     let mut csv = String::from("t");
     for c in &cols {
         csv.push(',');
-        csv.push_str(&c.1);
+        csv.push_str(&csv_string(&c.header));
     }
     csv.push('\n');
-    let n = (spec.t_end / spec.step).round() as usize;
-    let row = |sys: &mut System, t: f64, csv: &mut String| -> Result<(), MasterError> {
-        csv.push_str(&format!("{t}"));
-        for (k, _, vr) in &cols {
-            let mut v = [0.0];
-            sys.units[*k].get_real(&[*vr], &mut v)?;
-            csv.push_str(&format!(",{}", v[0]));
-        }
-        csv.push('\n');
-        Ok(())
-    };
-    row(&mut sys, 0.0, &mut csv).map_err(|e| e.to_string())?;
+    row(&mut sys, &cols, 0.0, &mut csv).map_err(|e| e.to_string())?;
     let mut result = Ok(());
-    for k in 0..n {
-        let t = k as f64 * spec.step;
-        if let Err(e) = sch.advance(&mut sys, t, spec.step) {
-            result = Err(format!("stopped at t = {t} s: {e}"));
-            break;
+    let pts = communication_points(spec.t_end, spec.step);
+    for w in pts.windows(2) {
+        let (t, t_next) = (w[0], w[1]);
+        match sch.advance(&mut sys, t, t_next - t) {
+            Ok(_) => row(&mut sys, &cols, t_next, &mut csv).map_err(|e| e.to_string())?,
+            Err(e) => {
+                if let Some((unit, time)) = e.terminated() {
+                    // FMI 2.0 §4.2.3: the unit asked to end the simulation; as fmpy does, stop
+                    // cleanly and record its last successful time (if past the last row).
+                    log::info!("{unit} asks to terminate the simulation at t = {time} s");
+                    if time > t {
+                        row(&mut sys, &cols, time, &mut csv).map_err(|e| e.to_string())?;
+                    }
+                } else {
+                    result = Err(format!("stopped at t = {t} s: {e}"));
+                }
+                break;
+            }
         }
-        row(&mut sys, t + spec.step, &mut csv).map_err(|e| e.to_string())?;
+    }
+    if result.is_ok() {
+        for u in sys.units.iter_mut() {
+            if let Err(e) = u.terminate() {
+                result = Err(e.to_string());
+            }
+        }
     }
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let csv_path = out.join("cosim.csv");
@@ -187,18 +368,80 @@ pub fn run(path: &Path, out: &Path, scheme: Option<&str>) -> Result<PathBuf, Str
 
 fn set_parameter(u: &mut dyn CoSimUnit, name: &str, value: &toml::Value) -> Result<(), String> {
     let md = u.description().clone();
-    match value {
-        toml::Value::String(s) => {
-            let vr = vr_of(&md, name, BaseType::String).ok_or("no String variable of that name")?;
-            u.set_string(vr, s).map_err(|e| e.to_string())
+    let v = md
+        .variable_by_name(name)
+        .ok_or_else(|| "no variable of that name".to_string())?;
+    let vr = v.value_reference;
+    let ty = v.base_type();
+    let is_enum = matches!(v.kind, modeldescription::VariableKind::Enumeration(_));
+    match (ty, value) {
+        (BaseType::Real, toml::Value::Float(x)) => u.set_real(&[vr], &[*x]),
+        (BaseType::Real, toml::Value::Integer(x)) => u.set_real(&[vr], &[*x as f64]),
+        (BaseType::Integer, toml::Value::Integer(x)) => {
+            let x = i32::try_from(*x).map_err(|_| "out of the fmi2Integer range".to_string())?;
+            u.set_integer(&[vr], &[x])
         }
-        toml::Value::Float(_) | toml::Value::Integer(_) => {
-            let x = value
-                .as_float()
-                .unwrap_or_else(|| value.as_integer().unwrap_or(0) as f64);
-            let vr = vr_of(&md, name, BaseType::Real).ok_or("no Real variable of that name")?;
-            u.set_real(&[vr], &[x]).map_err(|e| e.to_string())
+        (BaseType::Integer, toml::Value::String(s)) if is_enum => {
+            // An Enumeration item by name (FMI 2.0 §2.2.3 TypeDefinitions).
+            let x = enum_item(&md, v, s)?;
+            u.set_integer(&[vr], &[x])
         }
-        _ => Err("only numbers and strings are supported".into()),
+        (BaseType::Boolean, toml::Value::Boolean(b)) => u.set_boolean(&[vr], &[*b]),
+        (BaseType::String, toml::Value::String(s)) => u.set_string(vr, s),
+        (ty, _) => {
+            return Err(format!(
+                "`{name}` is {}{:?}: give {}",
+                if is_enum {
+                    "an Enumeration, base type "
+                } else {
+                    ""
+                },
+                ty,
+                match ty {
+                    BaseType::Real => "a number",
+                    BaseType::Integer if is_enum => "an integer or an item name",
+                    BaseType::Integer => "an integer",
+                    BaseType::Boolean => "true or false",
+                    BaseType::String => "a string",
+                }
+            ))
+        }
     }
+    .map_err(|e| e.to_string())
+}
+
+/// The value of Enumeration item `item` of the declared type of `v`.
+fn enum_item(
+    md: &modeldescription::ModelDescription,
+    v: &modeldescription::ScalarVariable,
+    item: &str,
+) -> Result<i32, String> {
+    let modeldescription::VariableKind::Enumeration(e) = &v.kind else {
+        return Err("not an Enumeration".into());
+    };
+    let ty = e.declared_type.as_deref().unwrap_or("");
+    let st = md
+        .type_definitions
+        .iter()
+        .find(|t| t.name == ty)
+        .ok_or_else(|| format!("declared type `{ty}` not found"))?;
+    let modeldescription::VariableKind::Enumeration(items) = &st.kind else {
+        return Err(format!("declared type `{ty}` is not an Enumeration"));
+    };
+    items
+        .items
+        .iter()
+        .find(|i| i.name == item)
+        .map(|i| i.value)
+        .ok_or_else(|| {
+            format!(
+                "`{item}` is not an item of `{ty}` ({})",
+                items
+                    .items
+                    .iter()
+                    .map(|i| i.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
 }

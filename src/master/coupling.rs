@@ -1,10 +1,21 @@
-//! Connections between units: a [`Link`] moves one field block from an output of one unit to
-//! an input of another with one get call and one set call. The schemes that order transfers and
-//! steps are in [`super::schemes`].
+//! Connections between units: a [`Link`] moves one block (a field, a scalar, or one element
+//! such as `y[2]`) from an output of one unit to an input of another with one get call and one
+//! set call, for any base type (Real, Integer and Enumeration, Boolean, String). The schemes
+//! that order transfers and steps are in [`super::schemes`].
 
-use super::unit::{real_blocks, CoSimUnit};
+use super::unit::{blocks, resolve, Block, CoSimUnit};
 use super::MasterError;
-use modeldescription::Causality;
+use modeldescription::{BaseType, Causality};
+
+/// The values a non-Real link carries.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Discrete {
+    /// A Real link (its values are in [`Link::value`]).
+    None,
+    Integer(Vec<i32>),
+    Boolean(Vec<bool>),
+    String(Vec<String>),
+}
 
 /// One block transfer: `from.name` (an output) -> `to.name` (an input).
 pub struct Link {
@@ -12,14 +23,18 @@ pub struct Link {
     pub to: usize,
     pub from_name: String,
     pub to_name: String,
+    /// The base type of both ends.
+    pub ty: BaseType,
     pub(crate) from_vrs: Vec<u32>,
     pub(crate) to_vrs: Vec<u32>,
-    /// The value last set on the input.
+    /// The Real value last set on the input (empty for other types).
     pub value: Vec<f64>,
-    /// The value set before that (for extrapolation).
+    /// The Real value set before that (for extrapolation).
     pub previous: Vec<f64>,
     /// Whether `previous` holds a value yet.
-    has_previous: bool,
+    pub has_previous: bool,
+    /// The value of an Integer, Boolean or String link.
+    pub discrete: Discrete,
 }
 
 /// All links of a coupled system.
@@ -28,21 +43,22 @@ pub struct Connections {
 }
 
 impl Connections {
-    /// Match every output block of one unit to the input block of the same name (and length)
-    /// of another.
+    /// Match every output block of one unit to the input block of the same name, base type and
+    /// length of another.
     pub fn by_name(units: &[Box<dyn CoSimUnit>]) -> Result<Connections, MasterError> {
         let mut pairs = Vec::new();
-        for (a, ua) in units.iter().enumerate() {
-            for (name, out) in real_blocks(ua.description()) {
+        let all: Vec<_> = units.iter().map(|u| blocks(u.description())).collect();
+        for (a, ba) in all.iter().enumerate() {
+            for (name, out) in ba {
                 if out.causality != Causality::Output {
                     continue;
                 }
-                for (b, ub) in units.iter().enumerate() {
+                for (b, bb) in all.iter().enumerate() {
                     if a == b {
                         continue;
                     }
-                    if let Some(inp) = real_blocks(ub.description()).get(&name) {
-                        if inp.causality == Causality::Input {
+                    if let Some(inp) = bb.get(name) {
+                        if inp.causality == Causality::Input && inp.ty == out.ty {
                             pairs.push((a, name.clone(), b, name.clone()));
                         }
                     }
@@ -52,17 +68,17 @@ impl Connections {
         Connections::from_pairs(units, &pairs)
     }
 
-    /// Explicit links `(from unit, output block, to unit, input block)`.
+    /// Explicit links `(from unit, output, to unit, input)`; an output or input is a variable
+    /// name (`x`, or an element `y[2]`) or the base name of a block (`porosity`).
     pub fn from_pairs(
         units: &[Box<dyn CoSimUnit>],
         pairs: &[(usize, String, usize, String)],
     ) -> Result<Connections, MasterError> {
         let mut links = Vec::new();
         for (a, out_name, b, in_name) in pairs {
-            let find = |u: usize, n: &str, want: Causality| {
-                let blocks = real_blocks(units[u].description());
-                match blocks.get(n) {
-                    Some(bl) if bl.causality == want => Ok(bl.clone()),
+            let find = |u: usize, n: &str, want: Causality| -> Result<Block, MasterError> {
+                match resolve(units[u].description(), n) {
+                    Some(bl) if bl.causality == want => Ok(bl),
                     Some(bl) => Err(MasterError::Connection(format!(
                         "{}: `{n}` is {:?}, not {:?}",
                         units[u].name(),
@@ -70,13 +86,22 @@ impl Connections {
                         want
                     ))),
                     None => Err(MasterError::Connection(format!(
-                        "{}: no Real variable or block named `{n}`",
+                        "{}: no variable or block named `{n}`",
                         units[u].name()
                     ))),
                 }
             };
             let o = find(*a, out_name, Causality::Output)?;
             let i = find(*b, in_name, Causality::Input)?;
+            if o.ty != i.ty {
+                return Err(MasterError::Connection(format!(
+                    "{}.{out_name} is {:?} but {}.{in_name} is {:?}",
+                    units[*a].name(),
+                    o.ty,
+                    units[*b].name(),
+                    i.ty
+                )));
+            }
             if o.len != i.len {
                 return Err(MasterError::Connection(format!(
                     "{}.{out_name} has {} elements but {}.{in_name} has {}",
@@ -86,16 +111,25 @@ impl Connections {
                     i.len
                 )));
             }
+            let n = o.len;
+            let (value, discrete) = match o.ty {
+                BaseType::Real => (vec![0.0; n], Discrete::None),
+                BaseType::Integer => (Vec::new(), Discrete::Integer(vec![0; n])),
+                BaseType::Boolean => (Vec::new(), Discrete::Boolean(vec![false; n])),
+                BaseType::String => (Vec::new(), Discrete::String(vec![String::new(); n])),
+            };
             links.push(Link {
                 from: *a,
                 to: *b,
                 from_name: out_name.clone(),
                 to_name: in_name.clone(),
-                from_vrs: (o.first_vr..o.first_vr + o.len as u32).collect(),
-                to_vrs: (i.first_vr..i.first_vr + i.len as u32).collect(),
-                value: vec![0.0; o.len],
-                previous: vec![0.0; o.len],
+                ty: o.ty,
+                from_vrs: o.vrs(),
+                to_vrs: i.vrs(),
+                previous: value.clone(),
+                value,
                 has_previous: false,
+                discrete,
             });
         }
         Ok(Connections { links })
@@ -112,15 +146,24 @@ impl Connections {
             .iter_mut()
             .filter(|l| to.is_none_or(|t| l.to == t))
         {
-            std::mem::swap(&mut l.previous, &mut l.value);
-            l.has_previous = true;
-            units[l.from].get_real(&l.from_vrs, &mut l.value)?;
+            let u = &mut units[l.from];
+            match &mut l.discrete {
+                Discrete::None => {
+                    std::mem::swap(&mut l.previous, &mut l.value);
+                    l.has_previous = true;
+                    u.get_real(&l.from_vrs, &mut l.value)?;
+                }
+                Discrete::Integer(v) => u.get_integer(&l.from_vrs, v)?,
+                Discrete::Boolean(v) => u.get_boolean(&l.from_vrs, v)?,
+                Discrete::String(v) => *v = u.get_strings(&l.from_vrs)?,
+            }
         }
         Ok(())
     }
 
-    /// Set the link buffers on the inputs of unit `to` (or all). With `extrapolate`, set
-    /// `2 value - previous` (linear extrapolation to the end of the macro step).
+    /// Set the link buffers on the inputs of unit `to` (or all). With `extrapolate`, Real links
+    /// set `2 value - previous` (linear extrapolation to the end of the macro step); other
+    /// types are piecewise constant.
     pub fn write(
         &self,
         units: &mut [Box<dyn CoSimUnit>],
@@ -129,12 +172,21 @@ impl Connections {
         scratch: &mut Vec<f64>,
     ) -> Result<(), MasterError> {
         for l in self.links.iter().filter(|l| to.is_none_or(|t| l.to == t)) {
-            if extrapolate && l.has_previous {
-                scratch.clear();
-                scratch.extend(l.value.iter().zip(&l.previous).map(|(v, p)| 2.0 * v - p));
-                units[l.to].set_real(&l.to_vrs, scratch)?;
-            } else {
-                units[l.to].set_real(&l.to_vrs, &l.value)?;
+            let u = &mut units[l.to];
+            match &l.discrete {
+                Discrete::None if extrapolate && l.has_previous => {
+                    scratch.clear();
+                    scratch.extend(l.value.iter().zip(&l.previous).map(|(v, p)| 2.0 * v - p));
+                    u.set_real(&l.to_vrs, scratch)?;
+                }
+                Discrete::None => u.set_real(&l.to_vrs, &l.value)?,
+                Discrete::Integer(v) => u.set_integer(&l.to_vrs, v)?,
+                Discrete::Boolean(v) => u.set_boolean(&l.to_vrs, v)?,
+                Discrete::String(v) => {
+                    for (vr, s) in l.to_vrs.iter().zip(v) {
+                        u.set_string(*vr, s)?;
+                    }
+                }
             }
         }
         Ok(())

@@ -35,6 +35,22 @@ pub enum FmuError {
     },
     #[error("{unit}: no variable named `{name}`")]
     NoVariable { unit: String, name: String },
+    /// FMI 2.0 §4.2.3: fmi2DoStep returned fmi2Discard and fmi2GetBooleanStatus(fmi2Terminated)
+    /// is true: the unit asks to end the simulation; `time` is its fmi2LastSuccessfulTime.
+    #[error("{unit}: asks to terminate the simulation (fmi2Discard, fmi2Terminated) at t = {time} s{}", if .messages.is_empty() { String::new() } else { format!(": {}", .messages) })]
+    Terminated {
+        unit: String,
+        time: f64,
+        messages: String,
+    },
+    /// A call refused by the master before reaching the FMU (buffer lengths, NUL in a string,
+    /// a capability the FMU does not declare).
+    #[error("{unit}: {call}: {why}")]
+    Refused {
+        unit: String,
+        call: String,
+        why: String,
+    },
 }
 
 /// The 34 functions of FMI 2.0 co-simulation, resolved from the library.
@@ -134,9 +150,26 @@ impl Fmu {
                 file: f.clone(),
                 why: "no <CoSimulation> element: not a co-simulation FMU".into(),
             })?;
-        let lib_rel = format!("binaries/linux64/{}.so", cs.model_identifier);
-        let lib_path = dir.join(&lib_rel);
-        // SAFETY: loading a library runs its initialisers; an FMU is trusted code by design.
+        let id = &cs.model_identifier;
+        if !is_c_identifier(id) {
+            return Err(FmuError::Description {
+                file: f.clone(),
+                why: format!(
+                    "<CoSimulation modelIdentifier=\"{}\">: not a C identifier \
+                     ([A-Za-z_][A-Za-z0-9_]*), refused",
+                    id.escape_default()
+                ),
+            });
+        }
+        let lib_rel = format!("binaries/linux64/{id}.so");
+        let lib_path = library_inside(dir, &lib_rel).map_err(|why| FmuError::Library {
+            file: f.clone(),
+            lib: lib_rel.clone(),
+            why: format!("<CoSimulation modelIdentifier=\"{id}\">: {why}"),
+        })?;
+        // SAFETY: loading a library runs its initialisers. The path was checked above to be a
+        // file inside the extraction folder named by a C-identifier modelIdentifier; beyond
+        // that, an FMU's binary is trusted code by the design of FMI.
         let lib =
             unsafe { libloading::Library::new(&lib_path) }.map_err(|e| FmuError::Library {
                 file: f.clone(),
@@ -219,10 +252,68 @@ impl Fmu {
         })
     }
 
-    /// `file://` URI of the unpacked resources folder.
+    /// `file:` URI of the unpacked resources folder (FMI 2.0 §2.1.7: fmuResourceLocation is
+    /// an RFC 3986 URI), every byte outside the unreserved set and `/` percent-encoded, so
+    /// a path with a space, `%` or non-ASCII characters reaches the FMU intact.
     pub fn resource_uri(&self) -> String {
-        format!("file://{}", self.dir.join("resources").display())
+        let abs = std::path::absolute(self.dir.join("resources"))
+            .unwrap_or_else(|_| self.dir.join("resources"));
+        file_uri(&abs)
     }
+}
+
+/// `file://` + the percent-encoded absolute `path` (`file:///a%20b/c`).
+pub fn file_uri(path: &Path) -> String {
+    #[cfg(unix)]
+    let bytes = {
+        use std::os::unix::ffi::OsStrExt;
+        path.as_os_str().as_bytes().to_vec()
+    };
+    #[cfg(not(unix))]
+    let bytes = path.to_string_lossy().replace('\\', "/").into_bytes();
+    let mut s = String::from("file://");
+    if bytes.first() != Some(&b'/') {
+        s.push('/');
+    }
+    for b in bytes {
+        if b.is_ascii_alphanumeric() || matches!(b, b'-' | b'.' | b'_' | b'~' | b'/') {
+            s.push(b as char);
+        } else {
+            s.push_str(&format!("%{b:02X}"));
+        }
+    }
+    s
+}
+
+/// Whether `s` is a C identifier, `[A-Za-z_][A-Za-z0-9_]*` (FMI 2.0 §2.2.1: modelIdentifier is
+/// the prefix of the C function names and the file name of the binary).
+pub fn is_c_identifier(s: &str) -> bool {
+    let mut c = s.chars();
+    matches!(c.next(), Some(a) if a.is_ascii_alphabetic() || a == '_')
+        && c.all(|a| a.is_ascii_alphanumeric() || a == '_')
+}
+
+/// `dir/rel` canonicalised, if it is a regular file that stays under `dir` once every link is
+/// resolved (a link planted in the archive or the folder cannot lead outside).
+fn library_inside(dir: &Path, rel: &str) -> Result<PathBuf, String> {
+    let root = dir
+        .canonicalize()
+        .map_err(|e| format!("extraction folder {}: {e}", dir.display()))?;
+    let p = dir
+        .join(rel)
+        .canonicalize()
+        .map_err(|e| format!("not found in the archive: {e}"))?;
+    if !p.starts_with(&root) {
+        return Err(format!(
+            "resolves to {}, outside the extraction folder {}: refused",
+            p.display(),
+            root.display()
+        ));
+    }
+    if !p.is_file() {
+        return Err("not a regular file".into());
+    }
+    Ok(p)
 }
 
 /// Messages the FMU logged, kept per instance so an error names them.
@@ -321,6 +412,23 @@ pub fn callbacks(env: &LogEnv) -> fmi2CallbackFunctions {
     }
 }
 
+/// Where an instance stands in the FMI 2.0 co-simulation state machine (§4.2.4), as far as the
+/// master needs it: to call fmi2Terminate before fmi2FreeInstance when, and only when, the
+/// standard allows it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Instantiated, or in initialization mode.
+    Setup,
+    /// stepComplete (after fmi2ExitInitializationMode or a successful fmi2DoStep).
+    Stepping,
+    /// stepFailed (fmi2DoStep returned fmi2Discard): fmi2Terminate is allowed.
+    StepFailed,
+    /// fmi2Terminate was called.
+    Terminated,
+    /// An fmi2Error / fmi2Fatal was returned: only fmi2FreeInstance (and fmi2Reset) are left.
+    Failed,
+}
+
 /// One instance of an FMU.
 pub struct FmuInstance {
     pub fmu: Arc<Fmu>,
@@ -331,11 +439,28 @@ pub struct FmuInstance {
     /// Keeps the callback struct alive (some FMUs keep the pointer).
     _callbacks: Box<fmi2CallbackFunctions>,
     _strings: Vec<CString>,
+    phase: Phase,
+    /// The noSetFMUStatePriorToCurrentPoint passed to fmi2DoStep: true unless a scheme that
+    /// may roll back (fmi2SetFMUstate to an earlier point) drives this instance.
+    no_set_prior: bool,
 }
 
 // SAFETY: an instance is used by one thread at a time (the master moves it between threads, never
 // shares it); FMI 2.0 allows calls on one instance from any single thread at a time.
 unsafe impl Send for FmuInstance {}
+
+/// `s` as a C string, or an error naming the call and what the string is.
+pub fn c_string(unit: &str, call: &str, what: &str, s: &str) -> Result<CString, FmuError> {
+    CString::new(s).map_err(|e| FmuError::Refused {
+        unit: unit.into(),
+        call: call.into(),
+        why: format!(
+            "{what} {:?} contains a NUL byte at {}: FMI strings are NUL-terminated, refused",
+            s,
+            e.nul_position()
+        ),
+    })
+}
 
 impl FmuInstance {
     /// fmi2Instantiate (co-simulation, not visible, logging on).
@@ -346,10 +471,14 @@ impl FmuInstance {
         });
         let env = Box::new(LogEnv::new(&book));
         let callbacks = Box::new(callbacks(&env));
-        let cname = CString::new(name).unwrap_or_default();
-        let guid = CString::new(fmu.description.guid.clone()).unwrap_or_default();
-        let uri = CString::new(fmu.resource_uri()).unwrap_or_default();
-        // SAFETY: all pointers are valid NUL-terminated strings / a live callback struct.
+        let call = "fmi2Instantiate";
+        let cname = c_string(name, call, "instanceName", name)?;
+        let guid = c_string(name, call, "guid", &fmu.description.guid)?;
+        let uri = c_string(name, call, "fmuResourceLocation", &fmu.resource_uri())?;
+        // SAFETY: fmi2Instantiate has the FMI 2.0 signature (resolved by name from the FMU's
+        // library, which `fmu` keeps loaded); the three strings are NUL-terminated CStrings and
+        // the callback struct is boxed, all owned by the returned instance, so they outlive
+        // every call the FMU may make with them.
         let comp = unsafe {
             (fmu.api.fmi2Instantiate)(
                 cname.as_ptr(),
@@ -364,7 +493,7 @@ impl FmuInstance {
         if comp.is_null() {
             return Err(FmuError::Call {
                 unit: name.into(),
-                call: "fmi2Instantiate".into(),
+                call: call.into(),
                 status: "NULL".into(),
                 messages: book.take_errors(),
             });
@@ -377,12 +506,34 @@ impl FmuInstance {
             _env: env,
             _callbacks: callbacks,
             _strings: vec![cname, guid, uri],
+            phase: Phase::Setup,
+            no_set_prior: true,
         })
     }
 
     /// The raw component pointer (for calls not wrapped here).
     pub fn component(&self) -> fmi2Component {
         self.comp
+    }
+
+    /// Where the instance stands.
+    pub fn phase(&self) -> Phase {
+        self.phase
+    }
+
+    /// Record a phase change (by the wrappers of the calls that change it).
+    pub fn set_phase(&mut self, p: Phase) {
+        self.phase = p;
+    }
+
+    /// The noSetFMUStatePriorToCurrentPoint to pass to fmi2DoStep.
+    pub fn no_set_prior(&self) -> bool {
+        self.no_set_prior
+    }
+
+    /// Say whether a scheme may set an earlier FMU state after the coming steps.
+    pub fn set_may_roll_back(&mut self, may: bool) {
+        self.no_set_prior = !may;
     }
 
     /// Turn a status into a Result naming the call and the logged messages.
@@ -399,6 +550,14 @@ impl FmuInstance {
         }
     }
 
+    /// As [`Self::check`], and an error status (fmi2Error, fmi2Fatal) marks the instance failed.
+    pub fn check_mut(&mut self, call: &str, s: fmi2Status) -> Result<(), FmuError> {
+        if s == fmi2Error || s == fmi2Fatal {
+            self.phase = Phase::Failed;
+        }
+        self.check(call, s)
+    }
+
     /// Messages the instance logged so far (and clears them).
     pub fn take_messages(&self) -> String {
         self.book.take_errors()
@@ -407,20 +566,38 @@ impl FmuInstance {
 
 impl Drop for FmuInstance {
     fn drop(&mut self) {
-        // SAFETY: comp came from fmi2Instantiate of this library and is freed once.
+        // FMI 2.0 §4.2.4: fmi2Terminate ends the simulation before fmi2FreeInstance; it is
+        // allowed in stepComplete and stepFailed, not after an error.
+        if matches!(self.phase, Phase::Stepping | Phase::StepFailed) {
+            // SAFETY: comp is a live instance of this library (freed only below); fmi2Terminate
+            // has the FMI 2.0 signature.
+            let s = unsafe { (self.fmu.api.fmi2Terminate)(self.comp) };
+            if s != fmi2OK && s != fmi2Warning {
+                log::warn!(
+                    "{}: fmi2Terminate before fmi2FreeInstance returned {}",
+                    self.name,
+                    s.name()
+                );
+            }
+        }
+        // SAFETY: comp came from fmi2Instantiate of this library and is freed once, here.
         unsafe { (self.fmu.api.fmi2FreeInstance)(self.comp) };
     }
 }
 
+/// allocateMemory: C's calloc, as FMI 2.0 §2.1.5 specifies.
 unsafe extern "C" fn calloc_cb(n: usize, size: usize) -> *mut std::ffi::c_void {
     extern "C" {
         fn calloc(n: usize, size: usize) -> *mut std::ffi::c_void;
     }
-    calloc(n, size)
+    // SAFETY: calloc accepts any sizes (and returns NULL if it cannot allocate).
+    unsafe { calloc(n, size) }
 }
+/// freeMemory: C's free.
 unsafe extern "C" fn free_cb(p: *mut std::ffi::c_void) {
     extern "C" {
         fn free(p: *mut std::ffi::c_void);
     }
-    free(p)
+    // SAFETY: the FMU frees only what allocateMemory (calloc) gave it, or NULL.
+    unsafe { free(p) }
 }

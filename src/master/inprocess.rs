@@ -148,6 +148,55 @@ impl<U: Unit> CoSimUnit for InProcess<U> {
         }
         Ok(())
     }
+    fn set_integer(&mut self, vrs: &[u32], values: &[i32]) -> Result<(), FmuError> {
+        for (vr, v) in vrs.iter().zip(values) {
+            let (var, k) = self
+                .map
+                .lookup(BaseType::Integer, *vr)
+                .ok_or_else(|| err(&self.name, "set_integer", format!("no Integer vr {vr}")))?;
+            self.unit
+                .set_integer(var, k, std::slice::from_ref(v))
+                .map_err(|m| err(&self.name, "set_integer", m))?;
+        }
+        Ok(())
+    }
+    fn get_boolean(&mut self, vrs: &[u32], out: &mut [bool]) -> Result<(), FmuError> {
+        for (vr, o) in vrs.iter().zip(out.iter_mut()) {
+            let (var, k) = self
+                .map
+                .lookup(BaseType::Boolean, *vr)
+                .ok_or_else(|| err(&self.name, "get_boolean", format!("no Boolean vr {vr}")))?;
+            self.unit
+                .get_boolean(var, k, std::slice::from_mut(o))
+                .map_err(|m| err(&self.name, "get_boolean", m))?;
+        }
+        Ok(())
+    }
+    fn set_boolean(&mut self, vrs: &[u32], values: &[bool]) -> Result<(), FmuError> {
+        for (vr, v) in vrs.iter().zip(values) {
+            let (var, k) = self
+                .map
+                .lookup(BaseType::Boolean, *vr)
+                .ok_or_else(|| err(&self.name, "set_boolean", format!("no Boolean vr {vr}")))?;
+            self.unit
+                .set_boolean(var, k, std::slice::from_ref(v))
+                .map_err(|m| err(&self.name, "set_boolean", m))?;
+        }
+        Ok(())
+    }
+    fn get_strings(&mut self, vrs: &[u32]) -> Result<Vec<String>, FmuError> {
+        vrs.iter()
+            .map(|vr| {
+                let (var, _) = self
+                    .map
+                    .lookup(BaseType::String, *vr)
+                    .ok_or_else(|| err(&self.name, "get_string", format!("no String vr {vr}")))?;
+                self.unit
+                    .get_string(var)
+                    .map_err(|m| err(&self.name, "get_string", m))
+            })
+            .collect()
+    }
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmuError> {
         self.unit
             .do_step(t, h, &self.log)

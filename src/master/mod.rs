@@ -27,6 +27,22 @@ pub enum MasterError {
     },
 }
 
+impl MasterError {
+    /// `(unit, last successful time)` when the error is a unit asking to end the simulation
+    /// (fmi2Discard with fmi2Terminated, FMI 2.0 §4.2.3), which is a clean end, not a failure.
+    pub fn terminated(&self) -> Option<(&str, f64)> {
+        let e = match self {
+            MasterError::Fmu(e) => e.as_ref(),
+            MasterError::Unit { source, .. } => source.as_ref(),
+            MasterError::Connection(_) => return None,
+        };
+        match e {
+            FmuError::Terminated { unit, time, .. } => Some((unit.as_str(), *time)),
+            _ => None,
+        }
+    }
+}
+
 impl From<FmuError> for MasterError {
     fn from(e: FmuError) -> Self {
         MasterError::Fmu(Box::new(e))

@@ -2,7 +2,8 @@
 //! relaxation of the interface values.
 
 use super::{step, Scheme, StepReport, System};
-use crate::master::unit::SavedState;
+use crate::master::coupling::Discrete;
+use crate::master::unit::{can_get_and_set_state, SavedState};
 use crate::master::MasterError;
 
 /// Relaxation of the interface values in the iterative scheme.
@@ -21,6 +22,7 @@ pub struct Iterative {
     pub max_iterations: usize,
     /// Residual history of the last step (logged).
     pub history: Vec<f64>,
+    prepared: bool,
 }
 
 impl Iterative {
@@ -30,6 +32,7 @@ impl Iterative {
             tolerance,
             max_iterations: max_iterations.max(1),
             history: Vec::new(),
+            prepared: false,
         }
     }
 }
@@ -51,7 +54,30 @@ impl Scheme for Iterative {
             Relaxation::Aitken(w) => format!("iterative(aitken {w})"),
         }
     }
+    /// FMI 2.0 §4.3.1 / §2.1.8: rolling back needs fmi2GetFMUstate / fmi2SetFMUstate, so every
+    /// unit must declare canGetAndSetFMUstate="true"; the units are told that an earlier state
+    /// may be set (noSetFMUStatePriorToCurrentPoint = false).
+    fn prepare(&mut self, sys: &mut System) -> Result<(), MasterError> {
+        for u in sys.units.iter() {
+            if !can_get_and_set_state(u.as_ref()) {
+                return Err(MasterError::Connection(format!(
+                    "the iterative scheme repeats each macro step from a saved FMU state, but \
+                     unit `{}` declares canGetAndSetFMUstate=\"false\" in its \
+                     modelDescription.xml: use jacobi or gauss_seidel for it",
+                    u.name()
+                )));
+            }
+        }
+        for u in sys.units.iter_mut() {
+            u.set_may_roll_back(true);
+        }
+        self.prepared = true;
+        Ok(())
+    }
     fn advance(&mut self, sys: &mut System, t: f64, h: f64) -> Result<StepReport, MasterError> {
+        if !self.prepared {
+            self.prepare(sys)?;
+        }
         let n = sys.units.len();
         let mut saved: Vec<SavedState> = Vec::with_capacity(n);
         for u in sys.units.iter_mut() {
@@ -59,7 +85,15 @@ impl Scheme for Iterative {
         }
         // x: the interface values held over the step; start from the current outputs.
         sys.links.read(&mut sys.units, None)?;
-        let mut x: Vec<Vec<f64>> = sys.links.links.iter().map(|l| l.value.clone()).collect();
+        // Only Real links are iterated and relaxed; Integer, Boolean and String links keep the
+        // values read at t (as in Jacobi) and are set again with every iteration.
+        let real: Vec<usize> = (0..sys.links.links.len())
+            .filter(|&i| sys.links.links[i].discrete == Discrete::None)
+            .collect();
+        let mut x: Vec<Vec<f64>> = real
+            .iter()
+            .map(|&i| sys.links.links[i].value.clone())
+            .collect();
         let scales: Vec<f64> = x.iter().map(|v| scale(v)).collect();
         let mut r_prev: Option<Vec<Vec<f64>>> = None;
         let mut omega = match self.relaxation {
@@ -74,8 +108,8 @@ impl Scheme for Iterative {
                         u.restore(s)?;
                     }
                 }
-                for (l, xv) in sys.links.links.iter_mut().zip(&x) {
-                    l.value.copy_from_slice(xv);
+                for (&li, xv) in real.iter().zip(&x) {
+                    sys.links.links[li].value.copy_from_slice(xv);
                 }
                 let mut s = Vec::new();
                 sys.links.write(&mut sys.units, None, false, &mut s)?;
@@ -85,7 +119,8 @@ impl Scheme for Iterative {
                 // y: the outputs at t + h that these inputs produced.
                 let mut r: Vec<Vec<f64>> = Vec::with_capacity(x.len());
                 let mut norm2 = 0.0;
-                for (li, l) in sys.links.links.iter().enumerate() {
+                for (li, &i) in real.iter().enumerate() {
+                    let l = &sys.links.links[i];
                     let mut y = vec![0.0; l.value.len()];
                     sys.units[l.from].get_real(&l.from_vrs, &mut y)?;
                     let rv: Vec<f64> = y

@@ -26,6 +26,15 @@ pub struct StepReport {
 /// A coupling scheme: how one macro step `[t, t + h]` is taken.
 pub trait Scheme: Send {
     fn name(&self) -> String;
+    /// Check that the scheme can drive these units and tell them how it will step them (before
+    /// the first [`Scheme::advance`]; a scheme that needs it also calls it from there). The
+    /// default: the units are never rolled back (noSetFMUStatePriorToCurrentPoint = true).
+    fn prepare(&mut self, sys: &mut System) -> Result<(), MasterError> {
+        for u in sys.units.iter_mut() {
+            u.set_may_roll_back(false);
+        }
+        Ok(())
+    }
     fn advance(&mut self, sys: &mut System, t: f64, h: f64) -> Result<StepReport, MasterError>;
 }
 
@@ -73,6 +82,23 @@ pub fn scheme_from_name(
                     )))
                 }
             };
+            if c.tolerance.is_nan() || c.tolerance < 0.0 {
+                return Err(MasterError::Connection(format!(
+                    "coupling.tolerance = {}: must be >= 0",
+                    c.tolerance
+                )));
+            }
+            if c.max_iterations == 0 {
+                return Err(MasterError::Connection(
+                    "coupling.max_iterations = 0: must be >= 1".into(),
+                ));
+            }
+            if !(c.omega > 0.0 && c.omega <= 1.0) {
+                return Err(MasterError::Connection(format!(
+                    "coupling.omega = {}: must be in (0, 1]",
+                    c.omega
+                )));
+            }
             Box::new(Iterative::new(relax, c.tolerance, c.max_iterations))
         }
         other => {
