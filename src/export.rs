@@ -73,11 +73,13 @@ pub fn export_unit<U: Unit>(
     out_dir: &Path,
 ) -> Result<PathBuf, ExportError> {
     let id = U::MODEL_IDENTIFIER;
-    let io = |e: std::io::Error| ExportError::Io(format!("{id}: {e}"));
-    // Stage the resources and build the unit from them, exactly as an importer will.
-    let stage = std::env::temp_dir().join(format!("hotbed-export-{}-{id}", std::process::id()));
-    let res = stage.join("resources");
-    let _ = std::fs::remove_dir_all(&stage);
+    // Stage the resources and build the unit from them, exactly as an importer will. The
+    // staging folder has an unpredictable name and is removed on every path out (and on a
+    // signal).
+    let stage = crate::interrupt::TempDir::new(&format!("hotbed-export-{id}-"))
+        .map_err(|e| ExportError::Io(format!("{id}: cannot make a temporary folder: {e}")))?;
+    let res = stage.path().join("resources");
+    let io = |e: std::io::Error| ExportError::Io(format!("{}: {e}", res.display()));
     std::fs::create_dir_all(&res).map_err(io)?;
     let scene_text = scene.to_toml();
     let mut files: Vec<(String, Vec<u8>)> = vec![(
@@ -93,7 +95,7 @@ pub fn export_unit<U: Unit>(
         unit: id.into(),
         why,
     })?;
-    let _ = std::fs::remove_dir_all(&stage);
+    drop(stage);
     let xml = fmi2_shell::model_description_xml(
         &unit,
         &format!("{id}_{}", scene.name),
@@ -123,40 +125,105 @@ pub fn export_scene(scene: &Scene, out_dir: &Path) -> Result<[PathBuf; 2], Expor
     ])
 }
 
-/// The DEM unit's extra resources: a `Fill` bed settled once (cached under the system temp
-/// folder by a hash of what the bed depends on), shipped as `resources/bed.dat` so every
-/// instance starts from the same packed bed. Other beds are built by the unit itself.
-pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
-    use crate::scene::Bed;
-    if !matches!(scene.particles.bed, Bed::Fill { .. }) {
-        return Ok(Vec::new());
+/// Folder of the settled-bed cache: `$HOTBED_CACHE_DIR`, else `$XDG_CACHE_HOME/hotbed/beds`,
+/// else `~/.cache/hotbed/beds`, else the system temp folder.
+pub fn bed_cache_dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("HOTBED_CACHE_DIR") {
+        return PathBuf::from(d);
     }
+    if let Some(d) = std::env::var_os("XDG_CACHE_HOME") {
+        return PathBuf::from(d).join("hotbed").join("beds");
+    }
+    if let Some(h) = std::env::var_os("HOME") {
+        return PathBuf::from(h).join(".cache").join("hotbed").join("beds");
+    }
+    std::env::temp_dir().join("hotbed-beds")
+}
+
+/// Cache key of a scene's `Fill` bed: everything the settled bed depends on (the particle
+/// table, the box and gravity), and nothing else, so changing `t_end`, the coupling or the
+/// output never settles it again.
+pub fn bed_key(scene: &Scene) -> String {
     let key = format!(
-        "{}|{}|{}|{:?}",
+        "bed 2|{}|{}|{:?}",
         toml::to_string(&scene.particles).unwrap_or_default(),
         toml::to_string(&scene.domain).unwrap_or_default(),
-        toml::to_string(&scene.time).unwrap_or_default(),
         scene.gas.gravity
     );
     let mut h = fmi2_shell::hash::Fnv128::default();
     h.write(key.as_bytes());
-    let dir = std::env::temp_dir().join("hotbed-beds");
-    let file = dir.join(format!("{:032x}.dat", h.finish()));
+    format!("{:032x}", h.finish())
+}
+
+/// A cached bed's bytes if the file and its checksum sidecar agree and it reads as a bed of
+/// the expected particle count; None otherwise (then it is settled again).
+fn cached_bed(file: &Path, sum: &Path) -> Option<Vec<u8>> {
+    let bytes = std::fs::read(file).ok()?;
+    let want = std::fs::read_to_string(sum).ok()?;
+    let got = format!("{:016x}", fmi2_shell::hash::fnv1a64(&bytes));
+    if want.trim() != got {
+        log::warn!(
+            "{}: content hash {got} does not match {} ({}): settling the bed again",
+            file.display(),
+            sum.display(),
+            want.trim()
+        );
+        return None;
+    }
+    match crate::dem::bed::load_bed(file) {
+        Ok(_) => Some(bytes),
+        Err(e) => {
+            log::warn!("{e}: settling the bed again");
+            None
+        }
+    }
+}
+
+/// The DEM unit's extra resources: a `Fill` bed settled once (cached by [`bed_key`] under
+/// [`bed_cache_dir`], checked against a content hash before use), or a `File` bed read from
+/// its path, shipped as `resources/bed.dat` so every instance starts from the same bed and
+/// the FMU needs nothing outside its archive. Other beds are built by the unit itself.
+pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
+    use crate::scene::Bed;
     let unit = |why: String| ExportError::Unit {
         unit: "hotbed_dem".into(),
         why,
     };
-    if !file.is_file() {
-        let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
-        // Write then rename, so a concurrent reader never sees half a bed.
-        let tmp = dir.join(format!("{}.{}.tmp", file.display(), std::process::id()));
-        crate::dem::bed::save_bed(&tmp, &bed).map_err(|e| unit(e.to_string()))?;
-        std::fs::rename(&tmp, &file)
-            .map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
+    match &scene.particles.bed {
+        Bed::Fill { .. } => {}
+        Bed::File { path } => {
+            let p = Path::new(path);
+            // Checked here so a bad file is named before anything is exported.
+            crate::dem::bed::load_bed(p).map_err(|e| unit(e.to_string()))?;
+            let bytes =
+                std::fs::read(p).map_err(|e| ExportError::Io(format!("{}: {e}", p.display())))?;
+            return Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)]);
+        }
+        _ => return Ok(Vec::new()),
     }
+    let dir = bed_cache_dir();
+    let key = bed_key(scene);
+    let file = dir.join(format!("{key}.dat"));
+    let sum = dir.join(format!("{key}.fnv64"));
+    if let Some(bytes) = cached_bed(&file, &sum) {
+        return Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)]);
+    }
+    let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
+    // Write then rename (the checksum first), so a concurrent reader never sees half a bed.
+    let tmp = dir.join(format!("{key}.dat.{}.tmp", std::process::id()));
+    crate::dem::bed::save_bed(&tmp, &bed).map_err(|e| unit(e.to_string()))?;
     let bytes =
-        std::fs::read(&file).map_err(|e| ExportError::Io(format!("{}: {e}", file.display())))?;
+        std::fs::read(&tmp).map_err(|e| ExportError::Io(format!("{}: {e}", tmp.display())))?;
+    let io = |f: &Path, e: std::io::Error| ExportError::Io(format!("{}: {e}", f.display()));
+    let sum_tmp = dir.join(format!("{key}.fnv64.{}.tmp", std::process::id()));
+    std::fs::write(
+        &sum_tmp,
+        format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&bytes)),
+    )
+    .map_err(|e| io(&sum_tmp, e))?;
+    std::fs::rename(&sum_tmp, &sum).map_err(|e| io(&sum, e))?;
+    std::fs::rename(&tmp, &file).map_err(|e| io(&file, e))?;
     Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)])
 }

@@ -40,9 +40,13 @@ enum Command {
         /// Extrapolate coupling inputs linearly.
         #[arg(long)]
         extrapolate: bool,
-        /// Resume from the states a stopped run left (e.g. out/default/resume).
+        /// Continue the stopped or killed run whose output folder this is (e.g. out/default)
+        /// from its newest valid checkpoint; series.csv is cut to that time and appended.
         #[arg(long)]
         resume: Option<PathBuf>,
+        /// Wall time between checkpoints [s] (overrides the scene's output.checkpoint_interval).
+        #[arg(long)]
+        checkpoint_interval: Option<f64>,
     },
     /// Write a scene's two FMUs (hotbed_gas.fmu, hotbed_dem.fmu).
     Export {
@@ -108,6 +112,12 @@ enum Bench {
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
+    // SIGINT/SIGTERM: a run stops at its next macro step with a checkpoint; anything else
+    // removes its temporary folders and exits.
+    if let Err(e) = hotbed::interrupt::install() {
+        eprintln!("hotbed: warning: cannot watch for SIGINT/SIGTERM: {e}");
+    }
+    let mut exit_code: u8 = 1;
     let result = match cli.command.unwrap_or(Command::Run {
         scene: None,
         scheme: None,
@@ -117,6 +127,7 @@ fn main() -> ExitCode {
         in_process: false,
         extrapolate: false,
         resume: None,
+        checkpoint_interval: None,
     }) {
         Command::Run {
             scene,
@@ -127,6 +138,7 @@ fn main() -> ExitCode {
             in_process,
             extrapolate,
             resume,
+            checkpoint_interval,
         } => (|| {
             let mut s = hotbed::presets::load(scene.as_deref().unwrap_or("default"))
                 .map_err(|e| e.to_string())?;
@@ -140,11 +152,20 @@ fn main() -> ExitCode {
                 out_dir: out,
                 in_process,
                 resume,
+                checkpoint_interval,
                 ..Default::default()
             };
             println!("hotbed: running scene `{}` ({})", s.name, s.description);
-            let rec = hotbed::run::run_scene(&s, &opts).map_err(|e| e.to_string())?;
-            let out = opts.out_dir.unwrap_or_else(|| PathBuf::from(&s.output.dir));
+            let rec = hotbed::run::run_scene(&s, &opts).map_err(|e| {
+                if let hotbed::run::RunError::Interrupted { signal, .. } = &e {
+                    exit_code = 128 + *signal as u8;
+                }
+                e.to_string()
+            })?;
+            let out = opts
+                .resume
+                .or(opts.out_dir)
+                .unwrap_or_else(|| PathBuf::from(&s.output.dir));
             println!(
                 "done: {} macro steps in {:.1} s; results in {}",
                 rec.steps,
@@ -199,7 +220,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hotbed: error: {e}");
-            ExitCode::FAILURE
+            ExitCode::from(exit_code)
         }
     }
 }

@@ -127,12 +127,20 @@ pub fn preset(name: &str) -> Option<Result<Scene, SceneError>> {
                         "cannot read `{part}`: use d1|d2|d3, t300|t500|t700|t900, f17.55|f11.7"
                     ),
                 };
-                let (k, v) = part.split_at(1);
-                match k {
-                    "d" => d = v.parse().map_err(|_| bad()).ok()?,
-                    "t" => t = v.parse().map_err(|_| bad()).ok()?,
-                    "f" => f = v.parse().map_err(|_| bad()).ok()?,
-                    _ => return Some(Err(bad())),
+                // Split after the first character, not the first byte: a name may hold any
+                // Unicode (`scene_bé`) and must be refused, not panic.
+                let Some(k) = part.chars().next() else {
+                    continue;
+                };
+                let v = &part[k.len_utf8()..];
+                let parsed = match k {
+                    'd' => v.parse().map(|x| d = x).is_ok(),
+                    't' => v.parse().map(|x| t = x).is_ok(),
+                    'f' => v.parse::<f64>().map(|x| f = x).is_ok(),
+                    _ => false,
+                };
+                if !parsed {
+                    return Some(Err(bad()));
                 }
             }
             Some(scene_b(d, t, f).map_err(|why| SceneError::Invalid {

@@ -25,11 +25,21 @@ pub enum RunError {
     Export(#[from] crate::export::ExportError),
     #[error("{0}")]
     Io(String),
-    #[error("the run stopped at t = {time} s: {source}; results so far are in {out}, resumable states in {out}/resume")]
+    #[error("the run stopped at t = {time} s: {source}; results so far are in {out}; {resume}")]
     Stopped {
         time: f64,
         out: String,
         source: MasterError,
+        /// How to resume (or that no checkpoint exists).
+        resume: String,
+    },
+    #[error("{} at t = {time} s: a final checkpoint and the outputs are in {out}{}; continue with `--resume {out}`", crate::interrupt::name(*signal), outputs.as_ref().map(|e| format!(" (except: {e})")).unwrap_or_default())]
+    Interrupted {
+        signal: i32,
+        time: f64,
+        out: String,
+        /// Output files that could not be written.
+        outputs: Option<String>,
     },
 }
 
@@ -46,10 +56,12 @@ pub struct RunOptions {
     pub quiet: bool,
     /// Skip plots and VTK (benchmarks).
     pub no_output: bool,
-    /// Resume from the states a stopped run left (`<out>/resume`).
+    /// Resume the run whose output folder this is, from its newest valid checkpoint.
     pub resume: Option<PathBuf>,
-    /// Skip the checkpoints (serialised states every n/20 steps) that make a failed run resumable.
+    /// Write no checkpoints (benchmarks).
     pub no_checkpoints: bool,
+    /// Override `output.checkpoint_interval` \[s of wall time\].
+    pub checkpoint_interval: Option<f64>,
 }
 
 /// One row of the time series.
@@ -73,6 +85,18 @@ pub struct Record {
     pub wall_seconds: f64,
     pub cpu_seconds: f64,
     pub steps: usize,
+    /// The macro step a resumed run continued from.
+    pub resumed_from_step: Option<usize>,
+    /// `hotbed run` invocations that made this result (1 + resumes).
+    pub invocations: u32,
+    /// Checkpoints written by this invocation.
+    pub checkpoints_written: usize,
+    /// Files that could not be written (each named with why).
+    pub write_failures: Vec<String>,
+    /// The signal that stopped the run, if one did.
+    pub interrupted: Option<String>,
+    /// Whether series.csv on disk already holds every row (else it is written from `rows`).
+    pub series_on_disk: bool,
 }
 
 /// CPU time (user + system) of this process so far \[s\], from /proc/self/stat (0 elsewhere).
@@ -86,7 +110,7 @@ pub fn cpu_seconds() -> f64 {
     (ticks(11) + ticks(12)) / 100.0
 }
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Frame {
     pub t: f64,
     pub porosity: Vec<f64>,
@@ -153,10 +177,19 @@ fn block_vrs(u: &dyn CoSimUnit, name: &str) -> Option<Vec<u32>> {
 /// Run `scene`; returns what was recorded.
 pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
     let scene = effective_scene(scene, opts)?;
-    let out = opts
-        .out_dir
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(&scene.output.dir));
+    // A resume continues in the folder of the run it resumes.
+    let out = match (&opts.resume, &opts.out_dir) {
+        (Some(r), Some(o)) if r != o => {
+            return Err(RunError::Io(format!(
+                "--resume {} and --out {}: a resume continues in the run's own folder; give one",
+                r.display(),
+                o.display()
+            )))
+        }
+        (Some(r), _) => r.clone(),
+        (None, Some(o)) => o.clone(),
+        (None, None) => PathBuf::from(&scene.output.dir),
+    };
     std::fs::create_dir_all(&out).map_err(|e| RunError::Io(format!("{}: {e}", out.display())))?;
     let units = make_units(&scene, &out, opts.in_process)?;
     run_units(&scene, units, &out, opts)
@@ -181,8 +214,11 @@ pub fn effective_scene(scene: &Scene, opts: &RunOptions) -> Result<Scene, RunErr
 }
 
 /// Drive already instantiated units through `scene` (named `gas` and `dem` for the
-/// Gauss-Seidel orders), writing results into `out`. With `opts.resume`, each unit first
-/// loads `<resume>/<name>.state` and the run continues from the time in `<resume>/time.txt`.
+/// Gauss-Seidel orders), writing results into `out`: `series.csv` appended and flushed row by
+/// row, checkpoints under `out/checkpoints` (see [`crate::checkpoint`]) every
+/// `output.checkpoint_interval` of wall time, on SIGINT/SIGTERM and at the end. With
+/// `opts.resume`, the units and the master continue from the newest valid checkpoint in `out`
+/// and series.csv is truncated to its time, so the result equals an uninterrupted run.
 pub fn run_units(
     scene: &Scene,
     units: Vec<Box<dyn CoSimUnit>>,
@@ -217,24 +253,42 @@ pub fn run_units(
     let mut scheme = scheme_from_name(&scene.coupling.scheme, &sys.units, &scene.coupling)?;
     let h = scene.macro_step();
     let n_steps = (scene.time.t_end / h).round() as usize;
-    let mut n_first = 0;
-    if let Some(dir) = &opts.resume {
-        let io = |e: std::io::Error| RunError::Io(format!("{}: {e}", dir.display()));
-        let t0: f64 = std::fs::read_to_string(dir.join("time.txt"))
-            .map_err(io)?
-            .trim()
-            .parse()
-            .map_err(|_| RunError::Io(format!("{}: bad time", dir.join("time.txt").display())))?;
-        for u in sys.units.iter_mut() {
-            let f = dir.join(format!("{}.state", u.name()));
-            let bytes = std::fs::read(&f).map_err(io)?;
-            u.deserialize(&bytes).map_err(MasterError::from)?;
-        }
-        n_first = (t0 / h).round() as usize;
-    }
+    let ck_root = out.join(crate::checkpoint::DIR);
     let mut rec = Record::default();
     let mut probe = Probe::new(&sys, grid, crate::report::nozzle_exit(&scene))?;
     rec.columns = probe.columns();
+    let series_path = out.join("series.csv");
+    let mut n_first = 0;
+    let mut master0 = crate::checkpoint::MasterState::default();
+    let mut series = None;
+    if opts.resume.is_some() {
+        if let Some((n, master)) = resume_units(&scene, &mut sys, &ck_root, h)? {
+            n_first = n;
+            let (w, rows) = Series::resume(&series_path, &rec.columns, master.time)?;
+            rec.rows = rows;
+            series = Some(w);
+            rec.frames = master.frames.clone();
+            rec.coupling_iterations = master
+                .coupling_iterations
+                .iter()
+                .map(|&k| k as usize)
+                .collect();
+            rec.resumed_from_step = Some(n);
+            master0 = master;
+        }
+    } else {
+        // A fresh run: checkpoints of an earlier run in this folder are no longer its own.
+        let _ = std::fs::remove_dir_all(&ck_root);
+    }
+    let mut series = match series {
+        Some(s) => s,
+        None => {
+            let first = probe.row(&mut sys, 0.0)?;
+            rec.rows.push(first.clone());
+            Series::create(&series_path, &rec.columns, &first)
+        }
+    };
+    rec.invocations = master0.invocations + 1;
     let bar = if opts.quiet {
         indicatif::ProgressBar::hidden()
     } else {
@@ -245,55 +299,74 @@ pub fn run_units(
             )
             .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
+        b.set_position(n_first as u64);
+        b.reset_eta();
         b
     };
+    let mut progress = Progress::new(
+        &opts.quiet,
+        probe.scalar_value(&mut sys, "dem.n_particles")?,
+        scene.time.dem_substeps as f64 * (h / scene.time.dt_fluid).round(),
+        n_first,
+        n_steps,
+    );
     let series_every = ((scene.output.series_interval / h).round() as usize).max(1);
     let mut snapshot_times: Vec<f64> = scene.output.snapshot_times.clone();
     snapshot_times.sort_by(f64::total_cmp);
+    // Snapshots a resumed run already has.
+    snapshot_times.retain(|&ts| ts > n_first as f64 * h + 0.5 * h);
+    let checkpoints = !opts.no_checkpoints;
+    let interval = opts
+        .checkpoint_interval
+        .unwrap_or(scene.output.checkpoint_interval);
     let start = std::time::Instant::now();
     let cpu0 = cpu_seconds();
-    rec.rows.push(probe.row(&mut sys, n_first as f64 * h)?);
-    let mut checkpoint: Option<(usize, Vec<Vec<u8>>)> = None;
-    let checkpoint_every = (n_steps / 20).max(1);
+    let mut last_ck = std::time::Instant::now();
+    let _poll = crate::interrupt::PollGuard::new();
+    let mut ck = Checkpointer {
+        root: ck_root,
+        enabled: checkpoints,
+        master0: master0.clone(),
+        start,
+        cpu0,
+    };
+    if checkpoints && opts.resume.is_none() {
+        ck.write(&scene, h, &mut sys, &mut rec, 0);
+    }
     for n in n_first..n_steps {
         let t = n as f64 * h;
-        if !opts.no_checkpoints && (n % checkpoint_every == 0 || n == n_first) {
-            // The last good state of every unit, for a resume after a failure.
-            checkpoint = Some((
-                n,
-                sys.units
-                    .iter_mut()
-                    .map(|u| u.serialize())
-                    .collect::<Result<_, _>>()
-                    .map_err(MasterError::from)?,
-            ));
-        }
         match scheme.advance(&mut sys, t, h) {
             Ok(r) => rec.coupling_iterations.push(r.iterations),
             Err(e) => {
                 bar.abandon();
-                rec.wall_seconds = start.elapsed().as_secs_f64();
+                rec.wall_seconds = master0.wall_seconds + start.elapsed().as_secs_f64();
+                rec.cpu_seconds = master0.cpu_seconds + cpu_seconds() - cpu0;
+                rec.series_on_disk = series.ok();
                 let _ = write_outputs(&scene, &out, &rec, opts);
-                let resume = out.join("resume");
-                let _ = std::fs::create_dir_all(&resume);
-                if let Some((n0, states)) = &checkpoint {
-                    for (u, s) in sys.units.iter().zip(states) {
-                        let _ = std::fs::write(resume.join(format!("{}.state", u.name())), s);
-                    }
-                    let t0 = *n0 as f64 * h;
-                    let _ = std::fs::write(resume.join("time.txt"), format!("{t0:e}\n"));
-                }
+                let newest = crate::checkpoint::list(&ck.root)
+                    .into_iter()
+                    .max()
+                    .map(|(k, _)| k as f64 * h);
                 return Err(RunError::Stopped {
                     time: t,
                     out: out.display().to_string(),
                     source: e,
+                    resume: match newest {
+                        Some(tc) => format!(
+                            "resume from the checkpoint at t = {tc} s with `--resume {}`",
+                            out.display()
+                        ),
+                        None => "no checkpoint was written".into(),
+                    },
                 });
             }
         }
         let t1 = (n + 1) as f64 * h;
         rec.steps = n + 1;
         if (n + 1) % series_every == 0 || n + 1 == n_steps {
-            rec.rows.push(probe.row(&mut sys, t1)?);
+            let row = probe.row(&mut sys, t1)?;
+            series.push(&row);
+            rec.rows.push(row);
         }
         while let Some(&ts) = snapshot_times.first() {
             if t1 + 0.5 * h >= ts {
@@ -303,20 +376,331 @@ pub fn run_units(
                 break;
             }
         }
+        if let Some(sig) = crate::interrupt::requested() {
+            bar.abandon();
+            rec.interrupted = Some(crate::interrupt::name(sig).to_string());
+            if checkpoints {
+                ck.write(&scene, h, &mut sys, &mut rec, n + 1);
+            }
+            rec.wall_seconds = master0.wall_seconds + start.elapsed().as_secs_f64();
+            rec.cpu_seconds = master0.cpu_seconds + cpu_seconds() - cpu0;
+            rec.series_on_disk = series.ok();
+            let written = write_outputs(&scene, &out, &rec, opts);
+            return Err(RunError::Interrupted {
+                signal: sig,
+                time: t1,
+                out: out.display().to_string(),
+                outputs: written.err().map(|e| e.to_string()),
+            });
+        }
+        if checkpoints && n + 1 < n_steps && last_ck.elapsed().as_secs_f64() >= interval {
+            ck.write(&scene, h, &mut sys, &mut rec, n + 1);
+            last_ck = std::time::Instant::now();
+        }
         if n % 50 == 0 {
             bar.set_position(n as u64);
             bar.set_message(format!("{t1:.4} s"));
         }
+        progress.tick(n + 1, t1);
     }
     bar.finish_and_clear();
-    rec.wall_seconds = start.elapsed().as_secs_f64();
-    rec.cpu_seconds = cpu_seconds() - cpu0;
+    if checkpoints {
+        ck.write(&scene, h, &mut sys, &mut rec, n_steps);
+    }
+    rec.wall_seconds = master0.wall_seconds + start.elapsed().as_secs_f64();
+    rec.cpu_seconds = master0.cpu_seconds + cpu_seconds() - cpu0;
     rec.last = Some(probe.frame(&mut sys, n_steps as f64 * h)?);
     for u in sys.units.iter_mut() {
         u.terminate()?;
     }
+    rec.series_on_disk = series.ok();
     write_outputs(&scene, &out, &rec, opts)?;
+    if !rec.write_failures.is_empty() {
+        return Err(RunError::Io(format!(
+            "the run finished, but some files could not be written: {}",
+            rec.write_failures.join("; ")
+        )));
+    }
     Ok(rec)
+}
+
+/// Load the newest valid checkpoint under `root` into the units and links; returns its macro
+/// step and master state, or None when there is no checkpoint at all (the run starts over).
+/// Checkpoints that fail a check are named and skipped; if every one fails, that is an error
+/// (the folder holds another run, which a fresh start would overwrite).
+fn resume_units(
+    scene: &Scene,
+    sys: &mut System,
+    root: &Path,
+    h: f64,
+) -> Result<Option<(usize, crate::checkpoint::MasterState)>, RunError> {
+    let names: Vec<String> = sys.units.iter().map(|u| u.name().to_string()).collect();
+    let names: Vec<&str> = names.iter().map(|s| s.as_str()).collect();
+    let mut all = crate::checkpoint::list(root);
+    if all.is_empty() {
+        eprintln!(
+            "hotbed: no checkpoint in {}: the run starts from t = 0",
+            root.display()
+        );
+        return Ok(None);
+    }
+    all.sort();
+    let mut refused = Vec::new();
+    for (_, dir) in all.iter().rev() {
+        let tried = crate::checkpoint::read(dir, scene, h, &names).and_then(|l| {
+            for (u, (name, bytes)) in sys.units.iter_mut().zip(&l.units) {
+                u.deserialize(bytes)
+                    .map_err(|e| format!("{}: {e}", dir.join(format!("{name}.state")).display()))?;
+            }
+            crate::checkpoint::restore_links(&mut sys.links, &l.master.links)
+                .map_err(|e| format!("{}: {e}", dir.join("master.state").display()))?;
+            Ok(l)
+        });
+        match tried {
+            Ok(l) => {
+                for r in &refused {
+                    eprintln!("hotbed: checkpoint refused: {r}");
+                }
+                eprintln!(
+                    "hotbed: resuming from {} (t = {} s)",
+                    l.dir.display(),
+                    l.master.time
+                );
+                return Ok(Some((l.master.step as usize, l.master)));
+            }
+            Err(e) => refused.push(e),
+        }
+    }
+    Err(RunError::Io(format!(
+        "no usable checkpoint in {}: {}",
+        root.display(),
+        refused.join("; ")
+    )))
+}
+
+/// Writes checkpoints for the run loop; a failure is reported and counted, and the run goes on.
+struct Checkpointer {
+    root: PathBuf,
+    enabled: bool,
+    master0: crate::checkpoint::MasterState,
+    start: std::time::Instant,
+    cpu0: f64,
+}
+
+impl Checkpointer {
+    fn write(&mut self, scene: &Scene, h: f64, sys: &mut System, rec: &mut Record, step: usize) {
+        if !self.enabled {
+            return;
+        }
+        let states: Result<Vec<(String, Vec<u8>)>, _> = sys
+            .units
+            .iter_mut()
+            .map(|u| u.serialize().map(|b| (u.name().to_string(), b)))
+            .collect();
+        let result = states.map_err(|e| e.to_string()).and_then(|units| {
+            let master = crate::checkpoint::MasterState {
+                step: step as u64,
+                time: step as f64 * h,
+                links: crate::checkpoint::link_states(&sys.links),
+                frames: rec.frames.clone(),
+                coupling_iterations: rec.coupling_iterations.iter().map(|&k| k as u32).collect(),
+                wall_seconds: self.master0.wall_seconds + self.start.elapsed().as_secs_f64(),
+                cpu_seconds: self.master0.cpu_seconds + cpu_seconds() - self.cpu0,
+                invocations: rec.invocations,
+            };
+            crate::checkpoint::write(&self.root, scene, h, &units, &master)
+        });
+        match result {
+            Ok(_) => rec.checkpoints_written += 1,
+            Err(e) => {
+                eprintln!("hotbed: warning: checkpoint at step {step} not written: {e}");
+                rec.write_failures
+                    .push(format!("checkpoint at step {step}: {e}"));
+            }
+        }
+    }
+}
+
+/// `series.csv`, appended and flushed row by row. A write failure is reported once; the rows
+/// stay in the record and the whole file is written again at the end.
+struct Series {
+    path: PathBuf,
+    w: Option<std::io::BufWriter<std::fs::File>>,
+    failed: Option<String>,
+}
+
+fn csv_line(r: &Row) -> String {
+    let mut s = format!("{}", r.t);
+    for v in &r.values {
+        s.push_str(&format!(",{v}"));
+    }
+    s.push('\n');
+    s
+}
+
+fn csv_header(columns: &[String]) -> String {
+    let mut s = String::from("t");
+    for c in columns {
+        s.push(',');
+        s.push_str(c);
+    }
+    s.push('\n');
+    s
+}
+
+impl Series {
+    fn create(path: &Path, columns: &[String], first: &Row) -> Series {
+        let mut s = Series {
+            path: path.to_path_buf(),
+            w: None,
+            failed: None,
+        };
+        match std::fs::File::create(path) {
+            Ok(f) => {
+                s.w = Some(std::io::BufWriter::new(f));
+                s.write(&csv_header(columns));
+                s.write(&csv_line(first));
+            }
+            Err(e) => s.fail(e),
+        }
+        s
+    }
+
+    /// Open an existing series for a resume at `t`: the header must match, rows after `t`
+    /// (and a half-written last line) are cut off, and new rows are appended.
+    fn resume(path: &Path, columns: &[String], t: f64) -> Result<(Series, Vec<Row>), RunError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            RunError::Io(format!(
+                "{}: {e} (a resume needs the series of the run it continues)",
+                path.display()
+            ))
+        })?;
+        let header = csv_header(columns);
+        if !text.starts_with(&header) {
+            return Err(RunError::Io(format!(
+                "{}: its header is not this run's columns (another scene?)",
+                path.display()
+            )));
+        }
+        let mut keep = header.len();
+        let mut rows = Vec::new();
+        for line in text[header.len()..].split_inclusive('\n') {
+            if !line.ends_with('\n') {
+                break;
+            }
+            let mut it = line.trim_end().split(',').map(|v| v.parse::<f64>());
+            let Some(Ok(rt)) = it.next() else { break };
+            let values: Result<Vec<f64>, _> = it.collect();
+            match values {
+                Ok(values) if values.len() == columns.len() && rt <= t * (1.0 + 1e-12) => {
+                    rows.push(Row { t: rt, values });
+                    keep += line.len();
+                }
+                _ => break,
+            }
+        }
+        let io = |e: std::io::Error| RunError::Io(format!("{}: {e}", path.display()));
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(io)?;
+        f.set_len(keep as u64).map_err(io)?;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io)?;
+        std::io::Seek::seek(&mut f, std::io::SeekFrom::End(0)).map_err(io)?;
+        Ok((
+            Series {
+                path: path.to_path_buf(),
+                w: Some(std::io::BufWriter::new(f)),
+                failed: None,
+            },
+            rows,
+        ))
+    }
+
+    fn fail(&mut self, e: std::io::Error) {
+        let msg = format!("{}: {e}", self.path.display());
+        eprintln!("hotbed: warning: {msg} (rows are kept and written again at the end)");
+        self.failed = Some(msg);
+        self.w = None;
+    }
+
+    fn write(&mut self, line: &str) {
+        use std::io::Write;
+        if let Some(w) = self.w.as_mut() {
+            if let Err(e) = w.write_all(line.as_bytes()).and_then(|_| w.flush()) {
+                self.fail(e);
+            }
+        }
+    }
+
+    fn push(&mut self, r: &Row) {
+        self.write(&csv_line(r));
+    }
+
+    /// Whether every row reached the file.
+    fn ok(&self) -> bool {
+        self.failed.is_none() && self.w.is_some()
+    }
+}
+
+/// Progress for a person: on a terminal the bar does it; otherwise (a log file, a background
+/// run) one line every 30 s with the time, the macro step, particle-steps/s and the ETA.
+struct Progress {
+    on: bool,
+    particles: f64,
+    dem_steps_per_macro: f64,
+    n_first: usize,
+    n_steps: usize,
+    start: std::time::Instant,
+    last: std::time::Instant,
+}
+
+impl Progress {
+    const EVERY_S: f64 = 30.0;
+    fn new(
+        quiet: &bool,
+        particles: Option<f64>,
+        dem_steps_per_macro: f64,
+        n_first: usize,
+        n_steps: usize,
+    ) -> Progress {
+        use std::io::IsTerminal;
+        Progress {
+            on: !*quiet && !std::io::stdout().is_terminal(),
+            particles: particles.unwrap_or(0.0),
+            dem_steps_per_macro,
+            n_first,
+            n_steps,
+            start: std::time::Instant::now(),
+            last: std::time::Instant::now(),
+        }
+    }
+    fn tick(&mut self, n: usize, t: f64) {
+        if !self.on || self.last.elapsed().as_secs_f64() < Self::EVERY_S {
+            return;
+        }
+        self.last = std::time::Instant::now();
+        let el = self.start.elapsed().as_secs_f64();
+        let done = (n - self.n_first) as f64;
+        let rate = done / el.max(1e-9);
+        let eta = (self.n_steps - n) as f64 / rate.max(1e-300);
+        println!(
+            "progress: t = {t:.5} s, macro step {n}/{}, {:.3e} particle-steps/s, elapsed {}, ETA {}",
+            self.n_steps,
+            rate * self.dem_steps_per_macro * self.particles,
+            hms(el),
+            hms(eta)
+        );
+    }
+}
+
+/// Seconds as h:mm:ss.
+pub fn hms(s: f64) -> String {
+    let s = s.max(0.0).round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
 /// Reads the scalars and fields the run records.
@@ -356,6 +740,19 @@ impl Probe {
             heat_source: find("heat_source"),
             heat_coeff: find("heat_coeff"),
         })
+    }
+    /// The current value of the scalar output `unit.name`, if there is one.
+    fn scalar_value(&self, sys: &mut System, name: &str) -> Result<Option<f64>, RunError> {
+        for (u, n, vr) in &self.scalars {
+            if n == name {
+                let mut v = [0.0];
+                sys.units[*u]
+                    .get_real(&[*vr], &mut v)
+                    .map_err(MasterError::from)?;
+                return Ok(Some(v[0]));
+            }
+        }
+        Ok(None)
     }
     fn columns(&self) -> Vec<String> {
         let mut c: Vec<String> = self.scalars.iter().map(|s| s.1.clone()).collect();
@@ -411,38 +808,56 @@ impl Probe {
     }
 }
 
-/// Write series.csv, plots and summary.json for what was recorded.
+/// Write series.csv (unless it is already on disk row by row), summary.json and the plots.
+/// Each file that fails is named, and the others are still written.
 pub fn write_outputs(
     scene: &Scene,
     out: &Path,
     rec: &Record,
     opts: &RunOptions,
 ) -> Result<(), RunError> {
-    let io = |e: std::io::Error| RunError::Io(format!("{}: {e}", out.display()));
-    let mut csv = String::from("t");
-    for c in &rec.columns {
-        csv.push(',');
-        csv.push_str(c);
-    }
-    csv.push('\n');
-    for r in &rec.rows {
-        csv.push_str(&format!("{}", r.t));
-        for v in &r.values {
-            csv.push_str(&format!(",{v}"));
+    let mut failed = Vec::new();
+    if !rec.series_on_disk {
+        let mut csv = csv_header(&rec.columns);
+        for r in &rec.rows {
+            csv.push_str(&csv_line(r));
         }
-        csv.push('\n');
+        let f = out.join("series.csv");
+        if let Err(e) = std::fs::write(&f, csv) {
+            failed.push(format!("{}: {e}", f.display()));
+        }
     }
-    std::fs::write(out.join("series.csv"), csv).map_err(io)?;
-    let summary = crate::report::summary(scene, rec);
-    std::fs::write(
-        out.join("summary.json"),
+    let mut summary = crate::report::summary(scene, rec);
+    summary["run"] = serde_json::json!({
+        "macro_steps_done": rec.steps,
+        "macro_steps_planned": (scene.time.t_end / scene.macro_step()).round() as usize,
+        "resumed_from_step": rec.resumed_from_step,
+        "invocations": rec.invocations,
+        "checkpoints_written": rec.checkpoints_written,
+        "interrupted_by": rec.interrupted,
+        "write_failures": rec.write_failures,
+        "cpu_seconds": rec.cpu_seconds,
+    });
+    let f = out.join("summary.json");
+    if let Err(e) = std::fs::write(
+        &f,
         serde_json::to_string_pretty(&summary).unwrap_or_default(),
-    )
-    .map_err(io)?;
-    if !opts.no_output {
-        crate::report::plots(scene, rec, out).map_err(RunError::Io)?;
+    ) {
+        failed.push(format!("{}: {e}", f.display()));
     }
-    Ok(())
+    if !opts.no_output {
+        if let Err(e) = crate::report::plots(scene, rec, out) {
+            failed.push(e);
+        }
+    }
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(RunError::Io(format!(
+            "could not write: {}",
+            failed.join("; ")
+        )))
+    }
 }
 
 impl From<crate::master::FmuError> for RunError {

@@ -443,6 +443,14 @@ pub struct Output {
     /// Times of the temperature/porosity snapshot plots \[s\].
     #[serde(default)]
     pub snapshot_times: Vec<f64>,
+    /// Wall time between checkpoints \[s\] (`"10 min"`); one is also written at the start,
+    /// at the end and on SIGINT/SIGTERM.
+    #[serde(default = "checkpoint_default", deserialize_with = "u::time")]
+    pub checkpoint_interval: f64,
+}
+
+fn checkpoint_default() -> f64 {
+    600.0
 }
 
 fn out_default() -> String {
@@ -462,6 +470,7 @@ impl Default for Output {
             vtk_interval: vtk_default(),
             series_interval: series_default(),
             snapshot_times: Vec::new(),
+            checkpoint_interval: checkpoint_default(),
         }
     }
 }
@@ -477,14 +486,31 @@ impl Scene {
         Ok(scene)
     }
 
-    /// Read and validate a scene file.
+    /// Read and validate a scene file. A relative bed file path is resolved against the
+    /// scene file's folder.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let file = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| SceneError::Io {
             file: file.clone(),
             source,
         })?;
-        Scene::from_toml(&text, &file)
+        let mut scene = Scene::from_toml(&text, &file)?;
+        if let Bed::File { path: bed } = &mut scene.particles.bed {
+            if Path::new(bed.as_str()).is_relative() {
+                let dir = path.parent().unwrap_or(Path::new("."));
+                *bed = dir.join(bed.as_str()).display().to_string();
+            }
+            if !Path::new(bed.as_str()).is_file() {
+                return Err(SceneError::Invalid {
+                    file,
+                    key: "particles.bed.path".into(),
+                    value: format!("\"{bed}\""),
+                    why: "no such file (a relative path is read from the scene file's folder)"
+                        .into(),
+                });
+            }
+        }
+        Ok(scene)
     }
 
     /// The scene as TOML (what an FMU carries in its resources).
@@ -492,166 +518,13 @@ impl Scene {
         toml::to_string_pretty(self).expect("a scene always serialises")
     }
 
-    /// Checks that serde cannot express: signs, ranges, and that the grid fits the box.
-    // `!(x > 0.0)` on purpose: it rejects NaN too.
-    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    /// Checks that serde cannot express, all before anything is allocated or run: every
+    /// number finite and in its physical range, counts multiplied without overflow, the
+    /// memory the run needs against the machine's, and no value that would make a run hang.
+    /// The first problem is returned, naming the file, the key and the value.
     pub fn validate(&self, file: &str) -> Result<(), SceneError> {
-        let bad = |key: &str, value: String, why: &str| {
-            Err(SceneError::Invalid {
-                file: file.to_string(),
-                key: key.to_string(),
-                value,
-                why: why.to_string(),
-            })
-        };
-        let positive = [
-            ("time.t_end", self.time.t_end),
-            ("time.dt_fluid", self.time.dt_fluid),
-            ("domain.lx", self.domain.lx),
-            ("domain.ly", self.domain.ly),
-            ("domain.lz", self.domain.lz),
-            ("gas.viscosity", self.gas.viscosity),
-            ("gas.conductivity", self.gas.conductivity),
-            ("gas.cp", self.gas.cp),
-            ("gas.molar_mass", self.gas.molar_mass),
-            ("gas.pressure", self.gas.pressure),
-            ("gas.temperature", self.gas.temperature),
-            ("particles.diameter", self.particles.diameter),
-            ("particles.density", self.particles.density),
-            ("particles.cp", self.particles.cp),
-            ("particles.temperature", self.particles.temperature),
-            ("particles.k_n", self.particles.k_n),
-            ("particles.kernel_width", self.particles.kernel_width),
-        ];
-        for (key, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(key, v.to_string(), "must be a positive number");
-            }
-        }
-        if self.time.dem_substeps == 0 {
-            return bad("time.dem_substeps", "0".into(), "must be at least 1");
-        }
-        for (a, n) in self.domain.cells.iter().enumerate() {
-            if *n == 0 {
-                return bad(
-                    &format!("domain.cells[{a}]"),
-                    "0".into(),
-                    "a grid needs at least one cell along every axis",
-                );
-            }
-        }
-        let d_max = self.max_diameter();
-        let dx = self.domain.grid().dx();
-        let ls = [self.domain.lx, self.domain.ly, self.domain.lz];
-        for a in 0..3 {
-            if d_max > ls[a] {
-                return bad(
-                    &format!("domain.{}", ["lx", "ly", "lz"][a]),
-                    ls[a].to_string(),
-                    &format!("the box is narrower than a particle (d = {d_max} m)"),
-                );
-            }
-        }
-        // CFD-DEM volume averaging needs cells larger than a particle.
-        for a in 0..3 {
-            if dx[a] < d_max {
-                return bad(
-                    &format!("domain.cells[{a}]"),
-                    self.domain.cells[a].to_string(),
-                    &format!(
-                        "the grid does not fit the box: cells of {:.4} m along {} are smaller than a particle (d = {d_max} m)",
-                        dx[a],
-                        ["x", "y", "z"][a]
-                    ),
-                );
-            }
-        }
-        for (key, v) in [
-            ("particles.e_n", self.particles.e_n),
-            ("particles.beta_0", self.particles.beta_0),
-        ] {
-            if !(v > 0.0 && v <= 1.0) {
-                return bad(
-                    key,
-                    v.to_string(),
-                    "a restitution coefficient lies in (0, 1]",
-                );
-            }
-        }
-        if !(self.particles.friction >= 0.0) {
-            return bad(
-                "particles.friction",
-                self.particles.friction.to_string(),
-                "must be >= 0",
-            );
-        }
-        for (n, [d, f]) in self.particles.size_distribution.iter().enumerate() {
-            if !(*d > 0.0) {
-                return bad(
-                    &format!("particles.size_distribution[{n}][0]"),
-                    d.to_string(),
-                    "a diameter must be positive",
-                );
-            }
-            if !(*f >= 0.0) {
-                return bad(
-                    &format!("particles.size_distribution[{n}][1]"),
-                    f.to_string(),
-                    "a number fraction must be >= 0",
-                );
-            }
-        }
-        if self.gas.model == FluidModel::ConstantDensity && self.gas.density.is_none() {
-            return bad(
-                "gas.density",
-                "(missing)".into(),
-                "a constant-density fluid needs its density",
-            );
-        }
-        if let Some(h) = self.coupling.macro_step {
-            let r = h / self.time.dt_fluid;
-            if !(h > 0.0) || (r - r.round()).abs() > 1e-9 * r.max(1.0) || r.round() < 1.0 {
-                return bad(
-                    "coupling.macro_step",
-                    h.to_string(),
-                    &format!(
-                        "must be a whole multiple of time.dt_fluid = {}",
-                        self.time.dt_fluid
-                    ),
-                );
-            }
-        }
-        for (n, noz) in self.gas.nozzles.iter().enumerate() {
-            let faces = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
-            if let Some(f) = faces.iter().position(|f| *f == noz.face) {
-                // Tangential axes of the face, in (a, b) order.
-                let (ta, tb) = match f / 2 {
-                    0 => (1, 2),
-                    1 => (0, 2),
-                    _ => (0, 1),
-                };
-                for (key, span, axis) in [("span_a", noz.span_a, ta), ("span_b", noz.span_b, tb)] {
-                    if !(span[0] >= 0.0 && span[1] > span[0] && span[1] <= ls[axis] * (1.0 + 1e-12))
-                    {
-                        return bad(
-                            &format!("gas.nozzles[{n}].{key}"),
-                            format!("[{}, {}]", span[0], span[1]),
-                            &format!("must be an interval inside [0, {}] m", ls[axis]),
-                        );
-                    }
-                }
-            }
-            if !faces.contains(&noz.face.as_str()) {
-                return bad(
-                    &format!("gas.nozzles[{n}].face"),
-                    format!("\"{}\"", noz.face),
-                    "must be one of x_min, x_max, y_min, y_max, z_min, z_max",
-                );
-            }
-        }
-        Ok(())
+        Check { file }.scene(self)
     }
-
     /// Largest particle diameter \[m\].
     pub fn max_diameter(&self) -> f64 {
         self.particles
@@ -664,5 +537,516 @@ impl Scene {
     /// Macro (communication) step \[s\]: the scene's, or one fluid step.
     pub fn macro_step(&self) -> f64 {
         self.coupling.macro_step.unwrap_or(self.time.dt_fluid)
+    }
+}
+
+/// Coupling schemes the master knows (see `master::schemes::scheme_from_name`).
+pub const SCHEMES: [&str; 5] = [
+    "jacobi",
+    "gauss_seidel",
+    "gauss_seidel_dem_first",
+    "gauss_seidel_gas_first",
+    "iterative",
+];
+/// Relaxations of the iterative scheme.
+pub const RELAXATIONS: [&str; 2] = ["constant", "aitken"];
+
+/// Most DEM steps per fluid step (the seed uses 10): more makes one communication step run
+/// for ever.
+pub const MAX_DEM_SUBSTEPS: usize = 100_000;
+/// Most macro steps of a run, and most DEM steps of a bed settling: beyond these a run does
+/// not end in any useful time on any machine.
+pub const MAX_MACRO_STEPS: f64 = 1e9;
+pub const MAX_SETTLE_STEPS: f64 = 1e8;
+/// Memory a run needs, for the estimate checked before anything is allocated \[bytes\]:
+/// per gas cell (solver fields, ICCG factors, the unit's variable table and model
+/// description), and per particle (solver arrays, neighbour list, states and backups).
+pub const BYTES_PER_CELL: f64 = 4096.0;
+pub const BYTES_PER_PARTICLE: f64 = 2048.0;
+
+/// Physical memory of this machine \[bytes\] (None where /proc/meminfo is not readable).
+pub fn machine_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+/// The scene checks, one method per table.
+struct Check<'a> {
+    file: &'a str,
+}
+
+type R = Result<(), SceneError>;
+
+// `!(x > 0.0)` on purpose throughout: it rejects NaN too.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+impl Check<'_> {
+    fn bad(&self, key: &str, value: impl std::fmt::Display, why: &str) -> R {
+        Err(SceneError::Invalid {
+            file: self.file.to_string(),
+            key: key.to_string(),
+            value: value.to_string(),
+            why: why.to_string(),
+        })
+    }
+    fn finite(&self, key: &str, v: f64) -> R {
+        if !v.is_finite() {
+            return self.bad(key, v, "must be a finite number");
+        }
+        Ok(())
+    }
+    fn finite3(&self, key: &str, v: [f64; 3]) -> R {
+        for (a, x) in v.iter().enumerate() {
+            self.finite(&format!("{key}[{a}]"), *x)?;
+        }
+        Ok(())
+    }
+    fn positive(&self, key: &str, v: f64) -> R {
+        if !(v.is_finite() && v > 0.0) {
+            return self.bad(key, v, "must be a positive finite number");
+        }
+        Ok(())
+    }
+    fn non_negative(&self, key: &str, v: f64) -> R {
+        if !(v.is_finite() && v >= 0.0) {
+            return self.bad(key, v, "must be a finite number >= 0");
+        }
+        Ok(())
+    }
+    fn temperature(&self, key: &str, v: f64) -> R {
+        if !(v.is_finite() && v > 0.0) {
+            return self.bad(key, v, "a temperature must be finite and above 0 K");
+        }
+        Ok(())
+    }
+    fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64, why: &str) -> R {
+        if !(v > lo && v <= hi) {
+            return self.bad(key, v, why);
+        }
+        Ok(())
+    }
+
+    fn scene(&self, s: &Scene) -> R {
+        if s.name.trim().is_empty() {
+            return self.bad("name", "\"\"", "a scene needs a name");
+        }
+        self.time(s)?;
+        let cells = self.domain(s)?;
+        self.gas(s)?;
+        let particles = self.particles(s)?;
+        self.coupling(s)?;
+        self.output(s)?;
+        self.memory(s, cells, particles)
+    }
+
+    fn time(&self, s: &Scene) -> R {
+        let t = &s.time;
+        self.positive("time.t_end", t.t_end)?;
+        self.positive("time.dt_fluid", t.dt_fluid)?;
+        if t.dem_substeps == 0 || t.dem_substeps > MAX_DEM_SUBSTEPS {
+            return self.bad(
+                "time.dem_substeps",
+                t.dem_substeps,
+                &format!("must be between 1 and {MAX_DEM_SUBSTEPS} (the seed uses 10)"),
+            );
+        }
+        if t.t_end > t.dt_fluid * MAX_MACRO_STEPS {
+            return self.bad(
+                "time.t_end",
+                t.t_end,
+                &format!(
+                    "{:.3e} fluid steps of {} s: more than {MAX_MACRO_STEPS:e}, the run would not end",
+                    t.t_end / t.dt_fluid,
+                    t.dt_fluid
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// Returns the number of gas cells.
+    fn domain(&self, s: &Scene) -> Result<usize, SceneError> {
+        let d = &s.domain;
+        self.positive("domain.lx", d.lx)?;
+        self.positive("domain.ly", d.ly)?;
+        self.positive("domain.lz", d.lz)?;
+        let mut cells: usize = 1;
+        for (a, n) in d.cells.iter().enumerate() {
+            if *n == 0 {
+                self.bad(
+                    &format!("domain.cells[{a}]"),
+                    0,
+                    "a grid needs at least one cell along every axis",
+                )?;
+            }
+            // With the two ghost layers the solver adds along each axis.
+            match cells.checked_mul(n.saturating_add(2)) {
+                Some(c) => cells = c,
+                None => {
+                    return self
+                        .bad(
+                            "domain.cells",
+                            format!("{:?}", d.cells),
+                            "the cell count overflows",
+                        )
+                        .map(|_| 0)
+                }
+            }
+        }
+        let d_max = s.max_diameter();
+        let ls = [d.lx, d.ly, d.lz];
+        let dx = d.grid().dx();
+        for a in 0..3 {
+            if d_max > ls[a] {
+                self.bad(
+                    &format!("domain.{}", ["lx", "ly", "lz"][a]),
+                    ls[a],
+                    &format!("the box is narrower than a particle (d = {d_max} m)"),
+                )?;
+            }
+        }
+        // CFD-DEM volume averaging needs cells larger than a particle.
+        for a in 0..3 {
+            if dx[a] < d_max {
+                self.bad(
+                    &format!("domain.cells[{a}]"),
+                    d.cells[a],
+                    &format!(
+                        "the grid does not fit the box: cells of {:.4} m along {} are smaller than a particle (d = {d_max} m)",
+                        dx[a],
+                        ["x", "y", "z"][a]
+                    ),
+                )?;
+            }
+        }
+        Ok(cells)
+    }
+
+    fn gas(&self, s: &Scene) -> R {
+        let g = &s.gas;
+        self.positive("gas.viscosity", g.viscosity)?;
+        self.positive("gas.conductivity", g.conductivity)?;
+        self.positive("gas.cp", g.cp)?;
+        self.positive("gas.molar_mass", g.molar_mass)?;
+        self.positive("gas.pressure", g.pressure)?;
+        self.temperature("gas.temperature", g.temperature)?;
+        if let Some(rho) = g.density {
+            self.positive("gas.density", rho)?;
+        }
+        if g.model == FluidModel::ConstantDensity && g.density.is_none() {
+            self.bad(
+                "gas.density",
+                "(missing)",
+                "a constant-density fluid needs its density",
+            )?;
+        }
+        self.finite3("gas.initial_velocity", g.initial_velocity)?;
+        self.finite3("gas.gravity", g.gravity)?;
+        self.in_range(
+            "gas.tolerance",
+            g.tolerance,
+            0.0,
+            0.1,
+            "the pressure-loop tolerance lies in (0, 0.1]",
+        )?;
+        let names = ["x_min", "x_max", "y_min", "y_max", "z_min", "z_max"];
+        let faces = g.boundaries.faces();
+        for (f, b) in faces.iter().enumerate() {
+            let key = format!("gas.boundaries.{}", names[f]);
+            match b {
+                Boundary::NoSlip { thermal } | Boundary::FreeSlip { thermal } => {
+                    if let Thermal::Fixed { temperature } = thermal {
+                        self.temperature(&format!("{key}.thermal.temperature"), *temperature)?;
+                    }
+                }
+                Boundary::Inflow {
+                    velocity,
+                    temperature,
+                } => {
+                    self.finite3(&format!("{key}.velocity"), *velocity)?;
+                    self.temperature(&format!("{key}.temperature"), *temperature)?;
+                }
+                Boundary::PressureOutlet { pressure } => {
+                    self.positive(&format!("{key}.pressure"), *pressure)?;
+                }
+                Boundary::Periodic => {
+                    let other = faces[f ^ 1];
+                    if !matches!(other, Boundary::Periodic) {
+                        self.bad(
+                            &format!("{key}.kind"),
+                            "\"periodic\"",
+                            &format!("the opposite face {} must be periodic too", names[f ^ 1]),
+                        )?;
+                    }
+                }
+            }
+        }
+        let ls = [s.domain.lx, s.domain.ly, s.domain.lz];
+        for (n, noz) in g.nozzles.iter().enumerate() {
+            let key = format!("gas.nozzles[{n}]");
+            let Some(f) = names.iter().position(|f| *f == noz.face) else {
+                return self.bad(
+                    &format!("{key}.face"),
+                    format!("\"{}\"", noz.face),
+                    "must be one of x_min, x_max, y_min, y_max, z_min, z_max",
+                );
+            };
+            // Tangential axes of the face, in (a, b) order.
+            let (ta, tb) = match f / 2 {
+                0 => (1, 2),
+                1 => (0, 2),
+                _ => (0, 1),
+            };
+            for (k, span, axis) in [("span_a", noz.span_a, ta), ("span_b", noz.span_b, tb)] {
+                if !(span[0] >= 0.0 && span[1] > span[0] && span[1] <= ls[axis] * (1.0 + 1e-12)) {
+                    self.bad(
+                        &format!("{key}.{k}"),
+                        format!("[{}, {}]", span[0], span[1]),
+                        &format!("must be an interval inside [0, {}] m", ls[axis]),
+                    )?;
+                }
+            }
+            self.finite3(&format!("{key}.velocity"), noz.velocity)?;
+            self.temperature(&format!("{key}.temperature"), noz.temperature)?;
+            self.non_negative(&format!("{key}.switch_time"), noz.switch_time)?;
+            self.finite3(&format!("{key}.velocity_after"), noz.velocity_after)?;
+            self.temperature(&format!("{key}.temperature_after"), noz.temperature_after)?;
+        }
+        Ok(())
+    }
+
+    /// Returns an estimate of the particle count (for the memory check).
+    fn particles(&self, s: &Scene) -> Result<f64, SceneError> {
+        let p = &s.particles;
+        self.positive("particles.diameter", p.diameter)?;
+        let mut total = 0.0;
+        for (n, [d, f]) in p.size_distribution.iter().enumerate() {
+            self.positive(&format!("particles.size_distribution[{n}][0]"), *d)?;
+            self.non_negative(&format!("particles.size_distribution[{n}][1]"), *f)?;
+            total += f;
+        }
+        if !p.size_distribution.is_empty() && !(total > 0.0) {
+            self.bad(
+                "particles.size_distribution",
+                "(all fractions 0)",
+                "the number fractions must not all be 0",
+            )?;
+        }
+        self.positive("particles.density", p.density)?;
+        self.positive("particles.cp", p.cp)?;
+        self.temperature("particles.temperature", p.temperature)?;
+        for (key, v) in [("particles.e_n", p.e_n), ("particles.beta_0", p.beta_0)] {
+            self.in_range(key, v, 0.0, 1.0, "a restitution coefficient lies in (0, 1]")?;
+        }
+        self.non_negative("particles.friction", p.friction)?;
+        self.positive("particles.k_n", p.k_n)?;
+        if let Some(kt) = p.k_t {
+            self.positive("particles.k_t", kt)?;
+        }
+        self.in_range(
+            "particles.skin",
+            p.skin,
+            0.0,
+            10.0,
+            "the Verlet skin is a fraction of d in (0, 10]",
+        )?;
+        self.in_range(
+            "particles.kernel_width",
+            p.kernel_width,
+            0.0,
+            16.0,
+            "the kernel half-width is a number of cells in (0, 16]",
+        )?;
+        let d_min = p
+            .size_distribution
+            .iter()
+            .map(|x| x[0])
+            .fold(p.diameter, f64::min);
+        let v_min = std::f64::consts::PI / 6.0 * d_min.powi(3);
+        match &p.bed {
+            Bed::Fill {
+                height,
+                settle_time,
+                ..
+            } => {
+                self.in_range(
+                    "particles.bed.height",
+                    *height,
+                    0.0,
+                    s.domain.lz,
+                    &format!("the fill height lies in (0, lz = {}] m", s.domain.lz),
+                )?;
+                self.positive("particles.bed.settle_time", *settle_time)?;
+                // The settling step is t_c / 10 for the lightest particle pair (see dem::bed).
+                let m_eff = 0.5 * p.density * v_min;
+                let ln_e = p.e_n.ln();
+                let t_c = (m_eff * (std::f64::consts::PI.powi(2) + ln_e * ln_e) / p.k_n).sqrt();
+                let steps = settle_time / (t_c / 10.0);
+                if !(steps <= MAX_SETTLE_STEPS) {
+                    self.bad(
+                        "particles.bed.settle_time",
+                        settle_time,
+                        &format!(
+                            "settling would take {steps:.3e} DEM steps of {:.3e} s (more than {MAX_SETTLE_STEPS:e}): it would not end",
+                            t_c / 10.0
+                        ),
+                    )?;
+                }
+                let area = s.domain.lx * s.domain.ly;
+                Ok((1.0 - crate::dem::bed::FILL_POROSITY) * area * height / v_min)
+            }
+            Bed::CubicLattice {
+                count,
+                spacing,
+                origin,
+            } => {
+                self.positive("particles.bed.spacing", *spacing)?;
+                self.finite3("particles.bed.origin", *origin)?;
+                let mut n: usize = 1;
+                let ls = [s.domain.lx, s.domain.ly, s.domain.lz];
+                for a in 0..3 {
+                    if count[a] == 0 {
+                        self.bad(
+                            &format!("particles.bed.count[{a}]"),
+                            0,
+                            "a lattice needs at least one sphere along every axis",
+                        )?;
+                    }
+                    n = match n.checked_mul(count[a]) {
+                        Some(n) => n,
+                        None => {
+                            return self
+                                .bad(
+                                    "particles.bed.count",
+                                    format!("{count:?}"),
+                                    "the particle count overflows",
+                                )
+                                .map(|_| 0.0)
+                        }
+                    };
+                    let top = origin[a] + count[a] as f64 * spacing;
+                    if origin[a] < 0.0 || top > ls[a] * (1.0 + 1e-9) {
+                        self.bad(
+                            &format!("particles.bed.count[{a}]"),
+                            count[a],
+                            &format!(
+                                "the lattice spans [{}, {top}] m along {}, outside the box [0, {}] m",
+                                origin[a],
+                                ["x", "y", "z"][a],
+                                ls[a]
+                            ),
+                        )?;
+                    }
+                }
+                Ok(n as f64)
+            }
+            Bed::File { path } => {
+                if path.trim().is_empty() {
+                    self.bad("particles.bed.path", "\"\"", "a bed file needs a path")?;
+                }
+                // The count is in the file; its own reader checks it.
+                Ok(0.0)
+            }
+        }
+    }
+
+    fn coupling(&self, s: &Scene) -> R {
+        let c = &s.coupling;
+        if !SCHEMES.contains(&c.scheme.as_str()) {
+            self.bad(
+                "coupling.scheme",
+                format!("\"{}\"", c.scheme),
+                &format!("use one of {}", SCHEMES.join(", ")),
+            )?;
+        }
+        if !RELAXATIONS.contains(&c.relaxation.as_str()) {
+            self.bad(
+                "coupling.relaxation",
+                format!("\"{}\"", c.relaxation),
+                &format!("use one of {}", RELAXATIONS.join(", ")),
+            )?;
+        }
+        self.in_range(
+            "coupling.omega",
+            c.omega,
+            0.0,
+            1.0,
+            "the relaxation factor lies in (0, 1]",
+        )?;
+        self.positive("coupling.tolerance", c.tolerance)?;
+        if c.max_iterations == 0 || c.max_iterations > 10_000 {
+            self.bad(
+                "coupling.max_iterations",
+                c.max_iterations,
+                "must be between 1 and 10000",
+            )?;
+        }
+        if let Some(h) = c.macro_step {
+            let r = h / s.time.dt_fluid;
+            if !(h.is_finite() && h > 0.0)
+                || (r - r.round()).abs() > 1e-9 * r.max(1.0)
+                || r.round() < 1.0
+            {
+                self.bad(
+                    "coupling.macro_step",
+                    h,
+                    &format!(
+                        "must be a whole multiple of time.dt_fluid = {}",
+                        s.time.dt_fluid
+                    ),
+                )?;
+            }
+            if h > s.time.t_end * (1.0 + 1e-12) {
+                self.bad(
+                    "coupling.macro_step",
+                    h,
+                    &format!("is longer than the run (time.t_end = {})", s.time.t_end),
+                )?;
+            }
+        }
+        Ok(())
+    }
+
+    fn output(&self, s: &Scene) -> R {
+        let o = &s.output;
+        if o.dir.trim().is_empty() {
+            self.bad("output.dir", "\"\"", "an output folder needs a name")?;
+        }
+        self.non_negative("output.vtk_interval", o.vtk_interval)?;
+        self.positive("output.series_interval", o.series_interval)?;
+        self.non_negative("output.checkpoint_interval", o.checkpoint_interval)?;
+        for (n, t) in o.snapshot_times.iter().enumerate() {
+            self.non_negative(&format!("output.snapshot_times[{n}]"), *t)?;
+        }
+        Ok(())
+    }
+
+    fn memory(&self, s: &Scene, cells: usize, particles: f64) -> R {
+        let need = cells as f64 * BYTES_PER_CELL + particles * BYTES_PER_PARTICLE;
+        if let Some(have) = machine_memory() {
+            if need > have {
+                let key = if cells as f64 * BYTES_PER_CELL > particles * BYTES_PER_PARTICLE {
+                    "domain.cells"
+                } else {
+                    "particles"
+                };
+                let value = if key == "domain.cells" {
+                    format!("{:?}", s.domain.cells)
+                } else {
+                    format!("(about {particles:.3e} particles)")
+                };
+                self.bad(
+                    key,
+                    value,
+                    &format!(
+                        "the run needs about {:.1} GiB ({cells} cells x {BYTES_PER_CELL} B + {particles:.3e} particles x {BYTES_PER_PARTICLE} B), this machine has {:.1} GiB",
+                        need / 1073741824.0,
+                        have / 1073741824.0
+                    ),
+                )?;
+            }
+        }
+        Ok(())
     }
 }

@@ -23,7 +23,7 @@ macro_rules! dims {
 
 dims! {
     LENGTH = "length", "m", [("m", 1.0), ("cm", 1e-2), ("mm", 1e-3), ("um", 1e-6)];
-    TIME = "time", "s", [("s", 1.0), ("ms", 1e-3), ("us", 1e-6)];
+    TIME = "time", "s", [("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("min", 60.0), ("h", 3600.0)];
     VELOCITY = "velocity", "m/s", [("m/s", 1.0), ("cm/s", 1e-2), ("mm/s", 1e-3)];
     DENSITY = "density", "kg/m3", [("kg/m3", 1.0), ("g/cm3", 1e3)];
     TEMPERATURE = "temperature", "K", [("K", 1.0)];

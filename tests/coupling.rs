@@ -148,6 +148,7 @@ fn a_failing_unit_stops_the_run_cleanly_and_it_resumes() {
         quiet: true,
         no_output: true,
         t_end: Some(1e-3),
+        checkpoint_interval: Some(0.0),
         ..Default::default()
     };
     // The clean reference.
@@ -173,13 +174,31 @@ fn a_failing_unit_stops_the_run_cleanly_and_it_resumes() {
         "{msg}"
     );
     assert!(out.join("series.csv").is_file() && out.join("summary.json").is_file());
-    for f in ["gas.state", "dem.state", "time.txt"] {
-        assert!(out.join("resume").join(f).is_file(), "resume/{f}");
+    assert!(msg.contains("--resume"), "{msg}");
+    // A checkpoint after every step (interval 0): the newest is the last good step, 29.
+    let cks = hotbed::checkpoint::list(&out.join("checkpoints"));
+    assert_eq!(cks.len(), hotbed::checkpoint::KEEP, "{cks:?}");
+    assert_eq!(cks.iter().map(|c| c.0).max(), Some(29));
+    for f in [
+        "gas.state",
+        "dem.state",
+        "master.state",
+        "time.txt",
+        "manifest.json",
+    ] {
+        let newest = &cks.iter().max().unwrap().1;
+        assert!(newest.join(f).is_file(), "{}/{f}", newest.display());
     }
-    // Resume from the last good states and finish: the same result as the clean run.
-    let resumed_units = make_units(&scene, &dir.path().join("resumed"), true).unwrap();
+    // Resume in the same folder from the last good states and finish: the same result as the
+    // clean run, and series.csv equal to the clean run's bit for bit.
+    let resumed_units = make_units(&scene, &out, true).unwrap();
     let mut r = o.clone();
-    r.resume = Some(out.join("resume"));
-    let resumed = run_units(&scene, resumed_units, &dir.path().join("resumed"), &r).unwrap();
+    r.resume = Some(out.clone());
+    let resumed = run_units(&scene, resumed_units, &out, &r).unwrap();
+    assert_eq!(resumed.resumed_from_step, Some(29));
+    assert_eq!(
+        std::fs::read_to_string(out.join("series.csv")).unwrap(),
+        std::fs::read_to_string(dir.path().join("clean").join("series.csv")).unwrap()
+    );
     assert_eq!(resumed.last.unwrap().t_gas, clean.last.unwrap().t_gas);
 }

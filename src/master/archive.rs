@@ -27,8 +27,35 @@ pub enum ArchiveError {
     },
 }
 
+/// Unpack limits \[bytes\].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// Largest single entry.
+    pub entry: u64,
+    /// Largest total, enforced while streaming: never more than `total + 1` bytes are written.
+    pub total: u64,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            entry: MAX_ENTRY_BYTES,
+            total: MAX_TOTAL_BYTES,
+        }
+    }
+}
+
 /// Unpack `fmu` into `dest` (created if needed); returns `dest`.
 pub fn extract(fmu: &Path, dest: &Path) -> Result<PathBuf, ArchiveError> {
+    extract_with_limits(fmu, dest, Limits::default())
+}
+
+/// [`extract`] with explicit limits.
+pub fn extract_with_limits(
+    fmu: &Path,
+    dest: &Path,
+    limits: Limits,
+) -> Result<PathBuf, ArchiveError> {
     let file = fmu.display().to_string();
     let io_err = |source| ArchiveError::Io {
         file: file.clone(),
@@ -56,10 +83,11 @@ pub fn extract(fmu: &Path, dest: &Path) -> Result<PathBuf, ArchiveError> {
         if entry.is_symlink() {
             return Err(reject("symbolic links are not allowed"));
         }
-        if entry.size() > MAX_ENTRY_BYTES {
+        if entry.size() > limits.entry {
             return Err(reject(&format!(
-                "declares {} bytes, more than the limit {MAX_ENTRY_BYTES}",
-                entry.size()
+                "declares {} bytes, more than the limit {}",
+                entry.size(),
+                limits.entry
             )));
         }
         let out = dest.join(&rel);
@@ -71,15 +99,22 @@ pub fn extract(fmu: &Path, dest: &Path) -> Result<PathBuf, ArchiveError> {
             fs::create_dir_all(parent).map_err(io_err)?;
         }
         let mut w = fs::File::create(&out).map_err(io_err)?;
-        // Copy at most the limit + 1 byte: the header's size is not trusted.
-        let copied =
-            io::copy(&mut (&mut entry).take(MAX_ENTRY_BYTES + 1), &mut w).map_err(io_err)?;
-        if copied > MAX_ENTRY_BYTES {
-            return Err(reject("unpacks to more than the entry limit"));
+        // Copy at most what both limits leave + 1 byte: the header's size is not trusted, and
+        // the total is enforced while streaming, not after the entry.
+        let room = limits.entry.min(limits.total.saturating_sub(total));
+        let copied = io::copy(&mut (&mut entry).take(room + 1), &mut w).map_err(io_err)?;
+        if copied > limits.entry {
+            return Err(reject(&format!(
+                "unpacks to more than the entry limit of {} bytes",
+                limits.entry
+            )));
         }
         total += copied;
-        if total > MAX_TOTAL_BYTES {
-            return Err(reject("the archive unpacks to more than the total limit"));
+        if total > limits.total {
+            return Err(reject(&format!(
+                "the archive unpacks to more than the total limit of {} bytes",
+                limits.total
+            )));
         }
     }
     Ok(dest.to_path_buf())

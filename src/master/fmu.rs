@@ -102,29 +102,18 @@ pub struct Fmu {
     pub api: Api,
     /// Keeps the library loaded while `api` is used.
     _lib: libloading::Library,
-    _tmp: Option<TempDir>,
-}
-
-/// A folder removed on drop.
-struct TempDir(PathBuf);
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
+    _tmp: Option<crate::interrupt::TempDir>,
 }
 
 impl Fmu {
-    /// Open `file`, unpacking into a fresh temporary folder.
+    /// Open `file`, unpacking into a fresh temporary folder with an unpredictable name
+    /// (removed when the `Fmu` is dropped, on every error path, and on SIGINT/SIGTERM).
     pub fn open(file: &Path) -> Result<Fmu, FmuError> {
-        static COUNT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-        let n = COUNT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-        let dir = std::env::temp_dir().join(format!(
-            "hotbed-fmu-{}-{n}-{}",
-            std::process::id(),
-            file.file_stem().and_then(|s| s.to_str()).unwrap_or("fmu")
-        ));
-        let _ = std::fs::remove_dir_all(&dir);
-        let tmp = TempDir(dir.clone());
+        let tmp = crate::interrupt::TempDir::new("hotbed-fmu-").map_err(|e| FmuError::Description {
+            file: file.display().to_string(),
+            why: format!("cannot make a temporary folder to unpack it: {e}"),
+        })?;
+        let dir = tmp.path().to_path_buf();
         archive::extract(file, &dir)?;
         let mut fmu = Fmu::open_dir(file, &dir)?;
         fmu._tmp = Some(tmp);

@@ -1,0 +1,130 @@
+//! SIGINT / SIGTERM: a run in its stepping loop stops at the next macro step, writes a final
+//! checkpoint and its outputs and exits non-zero; anywhere else (exporting, settling a bed) the
+//! temporary folders this process made are removed and the process exits at once.
+//!
+//! [`install`] is called by the CLI only: a library user keeps their own signal handling.
+//! Temporary folders are [`TempDir`]s: unpredictable names (the `tempfile` crate), removed on
+//! drop (every error path) and by the signal watcher.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::Mutex;
+
+/// The signal received (0: none).
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+/// Whether a stepping loop polls [`requested`] (then a signal stops it at the next step).
+static POLLED: AtomicBool = AtomicBool::new(false);
+/// Temporary folders to remove if the process is stopped by a signal.
+static TEMP_DIRS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Install the SIGINT/SIGTERM watcher (idempotent enough: call once, from `main`).
+pub fn install() -> std::io::Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM])?;
+    std::thread::Builder::new()
+        .name("hotbed-signals".into())
+        .spawn(move || {
+            for sig in signals.forever() {
+                let first = SIGNAL.swap(sig, Ordering::SeqCst) == 0;
+                if first && POLLED.load(Ordering::SeqCst) {
+                    eprintln!(
+                        "hotbed: {} received: stopping after this macro step (a final checkpoint \
+                         and the outputs are written; send it again to stop at once)",
+                        name(sig)
+                    );
+                    continue;
+                }
+                remove_temp_dirs();
+                eprintln!("hotbed: {} received: stopped", name(sig));
+                std::process::exit(128 + sig);
+            }
+        })?;
+    Ok(())
+}
+
+/// The signal that asked the run to stop, if any.
+pub fn requested() -> Option<i32> {
+    match SIGNAL.load(Ordering::SeqCst) {
+        0 => None,
+        s => Some(s),
+    }
+}
+
+/// Name of a signal number.
+pub fn name(sig: i32) -> &'static str {
+    match sig {
+        signal_hook::consts::SIGINT => "SIGINT",
+        signal_hook::consts::SIGTERM => "SIGTERM",
+        _ => "signal",
+    }
+}
+
+/// While alive, a signal stops the stepping loop gracefully instead of the process.
+pub struct PollGuard(());
+
+impl PollGuard {
+    pub fn new() -> PollGuard {
+        POLLED.store(true, Ordering::SeqCst);
+        PollGuard(())
+    }
+}
+
+impl Default for PollGuard {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Drop for PollGuard {
+    fn drop(&mut self) {
+        POLLED.store(false, Ordering::SeqCst);
+    }
+}
+
+fn remove_temp_dirs() {
+    let dirs = match TEMP_DIRS.lock() {
+        Ok(mut d) => std::mem::take(&mut *d),
+        Err(p) => std::mem::take(&mut *p.into_inner()),
+    };
+    for d in dirs {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// A temporary folder with an unpredictable name under the system temp folder, removed on drop
+/// and when a signal stops the process.
+#[derive(Debug)]
+pub struct TempDir {
+    dir: Option<tempfile::TempDir>,
+    path: PathBuf,
+}
+
+impl TempDir {
+    /// A new folder named `<prefix><random>`.
+    pub fn new(prefix: &str) -> std::io::Result<TempDir> {
+        let dir = tempfile::Builder::new().prefix(prefix).tempdir()?;
+        let path = dir.path().to_path_buf();
+        if let Ok(mut d) = TEMP_DIRS.lock() {
+            d.push(path.clone());
+        }
+        Ok(TempDir {
+            dir: Some(dir),
+            path,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        if let Ok(mut d) = TEMP_DIRS.lock() {
+            d.retain(|p| p != &self.path);
+        }
+        if let Some(d) = self.dir.take() {
+            let _ = d.close();
+        }
+    }
+}

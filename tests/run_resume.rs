@@ -1,0 +1,278 @@
+//! Runs that lose nothing: `hotbed run` killed with SIGKILL at random moments and resumed with
+//! `--resume` gives series.csv and final unit states bit-identical to an uninterrupted run;
+//! SIGTERM writes a final checkpoint and the outputs and exits 143; damaged checkpoints are
+//! refused, naming the file, and the previous one is used.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+const HOTBED: &str = env!("CARGO_BIN_EXE_hotbed");
+
+/// The tiny test scene, `t_end` long, a checkpoint every `interval` s of wall time.
+fn scene_file(dir: &Path, t_end: f64, interval: f64) -> PathBuf {
+    let base = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"),
+    )
+    .unwrap();
+    let text = base
+        .replace("t_end = \"0.005 s\"", &format!("t_end = \"{t_end} s\""))
+        .replace(
+            "[output]\n",
+            &format!("[output]\ncheckpoint_interval = \"{interval} s\"\n"),
+        );
+    assert!(text.contains(&format!("t_end = \"{t_end} s\"")));
+    let p = dir.join("scene.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn hotbed(cwd: &Path, args: &[&str]) -> Command {
+    let mut c = Command::new(HOTBED);
+    c.current_dir(cwd)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    c
+}
+
+fn run_ok(cwd: &Path, args: &[&str]) -> String {
+    let o = hotbed(cwd, args).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(o.status.success(), "hotbed {args:?} failed: {err}");
+    err
+}
+
+/// The newest checkpoint's unit states.
+fn final_states(run: &Path) -> Vec<Vec<u8>> {
+    let mut cks = hotbed::checkpoint::list(&run.join("checkpoints"));
+    cks.sort();
+    let newest = &cks.last().expect("a checkpoint").1;
+    ["gas.state", "dem.state"]
+        .iter()
+        .map(|f| std::fs::read(newest.join(f)).unwrap())
+        .collect()
+}
+
+/// A small deterministic generator for the kill moments (no new dependency).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+#[test]
+fn sigkill_at_random_moments_then_resume_equals_the_uninterrupted_run_bit_for_bit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    std::fs::create_dir_all(&a).unwrap();
+    std::fs::create_dir_all(&b).unwrap();
+    // ~5 s of stepping: 0.25 s of the tiny scene, a checkpoint every 0.3 s of wall time.
+    scene_file(&a, 0.25, 0.3);
+    scene_file(&b, 0.25, 0.3);
+    // Both runs write into `run` relative to their own folder, so the units' saved output
+    // paths are the same and their states compare byte for byte.
+    let t0 = std::time::Instant::now();
+    run_ok(&a, &["run", "scene.toml", "--out", "run"]);
+    let clean_s = t0.elapsed().as_secs_f64();
+    let mut rng = Lcg(20261216);
+    let mut kills = 0;
+    let mut resumed_from = Vec::new();
+    for k in 0..4 {
+        let args: &[&str] = if k == 0 {
+            &["run", "scene.toml", "--out", "run"]
+        } else {
+            &["run", "scene.toml", "--resume", "run"]
+        };
+        // Kill once series.csv has grown by a random share of the rows still to come: every
+        // kill lands mid-run, at a moment unrelated to the checkpoints.
+        let series = b.join("run/series.csv");
+        let rows = |p: &Path| {
+            std::fs::read_to_string(p)
+                .map(|t| t.lines().count())
+                .unwrap_or(0)
+        };
+        let r0 = if k == 0 { 0 } else { rows(&series) };
+        let total = 0.25 / 0.0005 + 2.0;
+        let target = r0 + ((0.15 + 0.3 * rng.next()) * (total - r0 as f64)) as usize;
+        let mut child = hotbed(&b, args).spawn().unwrap();
+        let t0 = std::time::Instant::now();
+        while child.try_wait().unwrap().is_none()
+            && rows(&series) < target
+            && t0.elapsed().as_secs_f64() < 10.0 * clean_s + 30.0
+        {
+            std::thread::sleep(Duration::from_millis(3));
+        }
+        if child.try_wait().unwrap().is_none() {
+            child.kill().unwrap(); // SIGKILL
+            kills += 1;
+        }
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr).to_string();
+        if let Some(line) = err.lines().find(|l| l.contains("resuming from")) {
+            resumed_from.push(line.to_string());
+        }
+    }
+    let err = run_ok(&b, &["run", "scene.toml", "--resume", "run"]);
+    assert!(err.contains("resuming from"), "{err}");
+    assert!(kills >= 3, "only {kills} kills landed mid-run");
+    assert!(
+        !resumed_from.is_empty(),
+        "no killed run resumed from a checkpoint"
+    );
+    let series = |d: &Path| std::fs::read_to_string(d.join("run/series.csv")).unwrap();
+    let (sa, sb) = (series(&a), series(&b));
+    assert_eq!(sa.lines().count(), sb.lines().count());
+    assert!(sa == sb, "series.csv differs after {kills} kills");
+    assert!(final_states(&a.join("run")) == final_states(&b.join("run")));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("run/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["run"]["macro_steps_done"], 10_000);
+    assert!(
+        summary["run"]["invocations"].as_u64().unwrap() >= 2,
+        "{summary}"
+    );
+}
+
+#[test]
+fn sigterm_writes_a_final_checkpoint_and_the_outputs_and_exits_nonzero() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // A checkpoint interval longer than the run: only the start and the signal write one.
+    scene_file(d, 0.25, 3600.0);
+    let child = hotbed(d, &["run", "scene.toml", "--out", "run"])
+        .spawn()
+        .unwrap();
+    // Wait for the stepping loop (series.csv exists once it starts), then stop it.
+    let series = d.join("run/series.csv");
+    let t0 = std::time::Instant::now();
+    while !series.is_file() && t0.elapsed().as_secs() < 60 {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    let st = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("SIGTERM") && err.contains("--resume"), "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("run/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["run"]["interrupted_by"], "SIGTERM");
+    let done = summary["run"]["macro_steps_done"].as_u64().unwrap();
+    assert!(done > 0 && done < 10_000, "{summary}");
+    // The final checkpoint is at the step the run stopped.
+    let cks = hotbed::checkpoint::list(&d.join("run/checkpoints"));
+    assert_eq!(cks.iter().map(|c| c.0).max(), Some(done));
+    // series.csv ends at that time.
+    let text = std::fs::read_to_string(&series).unwrap();
+    let last_t: f64 = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(last_t <= done as f64 * 2.5e-5 + 1e-12);
+    // No temporary folder of this process is left behind.
+    let err = run_ok(d, &["run", "scene.toml", "--resume", "run"]);
+    assert!(err.contains(&format!("step-{done:012}")), "{err}");
+}
+
+/// Damage the newest checkpoint of a finished run in one way; resuming must refuse it naming
+/// the file, fall back to the one before, and end with the same series.
+#[test]
+fn a_damaged_checkpoint_is_refused_naming_the_file_and_the_previous_one_is_used() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    // A checkpoint every macro step: the newest two are steps 39 and 40.
+    scene_file(d, 0.001, 0.0);
+    run_ok(d, &["run", "scene.toml", "--out", "clean"]);
+    let clean = std::fs::read_to_string(d.join("clean/series.csv")).unwrap();
+    let other = d.join("other.toml");
+    let text = std::fs::read_to_string(d.join("scene.toml"))
+        .unwrap()
+        .replace("seed = 3", "seed = 4");
+    std::fs::write(&other, text).unwrap();
+    run_ok(d, &["run", "other.toml", "--out", "other"]);
+    type Damage = fn(&Path, &Path);
+    let cases: [(&str, &str, Damage); 7] = [
+        ("truncated", "dem.state", |ck, _| {
+            let f = ck.join("dem.state");
+            let b = std::fs::read(&f).unwrap();
+            std::fs::write(&f, &b[..b.len() / 2]).unwrap();
+        }),
+        ("flipped", "gas.state", |ck, _| {
+            let f = ck.join("gas.state");
+            let mut b = std::fs::read(&f).unwrap();
+            let i = b.len() / 3;
+            b[i] ^= 0x10;
+            std::fs::write(&f, b).unwrap();
+        }),
+        ("time NaN", "time.txt", |ck, _| {
+            std::fs::write(ck.join("time.txt"), "NaN\n").unwrap()
+        }),
+        ("time -1", "time.txt", |ck, _| {
+            std::fs::write(ck.join("time.txt"), "-1\n").unwrap()
+        }),
+        ("time 1e9", "time.txt", |ck, _| {
+            std::fs::write(ck.join("time.txt"), "1e9\n").unwrap()
+        }),
+        ("manifest cut", "manifest.json", |ck, _| {
+            std::fs::write(ck.join("manifest.json"), "{\"format\": 1,").unwrap()
+        }),
+        ("another scene", "manifest.json", |ck, other| {
+            let mut cks = hotbed::checkpoint::list(&other.join("checkpoints"));
+            cks.sort();
+            let src = &cks.last().unwrap().1;
+            for e in std::fs::read_dir(src).unwrap() {
+                let e = e.unwrap();
+                std::fs::copy(e.path(), ck.join(e.file_name())).unwrap();
+            }
+        }),
+    ];
+    for (what, file, damage) in cases {
+        let run = d.join(format!("run-{}", what.replace(' ', "_")));
+        copy_dir(&d.join("clean"), &run);
+        let mut cks = hotbed::checkpoint::list(&run.join("checkpoints"));
+        cks.sort();
+        assert_eq!(cks.iter().map(|c| c.0).collect::<Vec<_>>(), [39, 40]);
+        damage(&cks[1].1, &d.join("other"));
+        let run_s = run.display().to_string();
+        let err = run_ok(d, &["run", "scene.toml", "--resume", &run_s]);
+        let named = format!("step-{:012}/{file}", 40);
+        assert!(
+            err.contains("checkpoint refused") && err.contains(&named),
+            "{what}: the refusal must name {named}: {err}"
+        );
+        assert!(err.contains("step-000000000039"), "{what}: {err}");
+        let series = std::fs::read_to_string(run.join("series.csv")).unwrap();
+        assert!(series == clean, "{what}: series differs after the fallback");
+    }
+}
+
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        let p = e.path();
+        if p.is_dir() {
+            copy_dir(&p, &to.join(e.file_name()));
+        } else {
+            std::fs::copy(&p, to.join(e.file_name())).unwrap();
+        }
+    }
+}
