@@ -572,6 +572,16 @@ pub fn machine_memory() -> Option<f64> {
     Some(kb * 1024.0)
 }
 
+/// A number as a person would write it back (`1e300`, `NaN`, `-0.002`), for messages.
+fn num(v: f64) -> String {
+    let plain = v.to_string();
+    if plain.len() <= 16 {
+        plain
+    } else {
+        format!("{v:?}")
+    }
+}
+
 /// The scene checks, one method per table.
 struct Check<'a> {
     file: &'a str,
@@ -592,7 +602,7 @@ impl Check<'_> {
     }
     fn finite(&self, key: &str, v: f64) -> R {
         if !v.is_finite() {
-            return self.bad(key, v, "must be a finite number");
+            return self.bad(key, num(v), "must be a finite number");
         }
         Ok(())
     }
@@ -604,25 +614,25 @@ impl Check<'_> {
     }
     fn positive(&self, key: &str, v: f64) -> R {
         if !(v.is_finite() && v > 0.0) {
-            return self.bad(key, v, "must be a positive finite number");
+            return self.bad(key, num(v), "must be a positive finite number");
         }
         Ok(())
     }
     fn non_negative(&self, key: &str, v: f64) -> R {
         if !(v.is_finite() && v >= 0.0) {
-            return self.bad(key, v, "must be a finite number >= 0");
+            return self.bad(key, num(v), "must be a finite number >= 0");
         }
         Ok(())
     }
     fn temperature(&self, key: &str, v: f64) -> R {
         if !(v.is_finite() && v > 0.0) {
-            return self.bad(key, v, "a temperature must be finite and above 0 K");
+            return self.bad(key, num(v), "a temperature must be finite and above 0 K");
         }
         Ok(())
     }
     fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64, why: &str) -> R {
         if !(v > lo && v <= hi) {
-            return self.bad(key, v, why);
+            return self.bad(key, num(v), why);
         }
         Ok(())
     }
@@ -654,7 +664,7 @@ impl Check<'_> {
         if t.t_end > t.dt_fluid * MAX_MACRO_STEPS {
             return self.bad(
                 "time.t_end",
-                t.t_end,
+                num(t.t_end),
                 &format!(
                     "{:.3e} fluid steps of {} s: more than {MAX_MACRO_STEPS:e}, the run would not end",
                     t.t_end / t.dt_fluid,
@@ -701,7 +711,7 @@ impl Check<'_> {
             if d_max > ls[a] {
                 self.bad(
                     &format!("domain.{}", ["lx", "ly", "lz"][a]),
-                    ls[a],
+                    num(ls[a]),
                     &format!("the box is narrower than a particle (d = {d_max} m)"),
                 )?;
             }
@@ -886,7 +896,7 @@ impl Check<'_> {
                 if !(steps <= MAX_SETTLE_STEPS) {
                     self.bad(
                         "particles.bed.settle_time",
-                        settle_time,
+                        num(*settle_time),
                         &format!(
                             "settling would take {steps:.3e} DEM steps of {:.3e} s (more than {MAX_SETTLE_STEPS:e}): it would not end",
                             t_c / 10.0
@@ -990,7 +1000,7 @@ impl Check<'_> {
             {
                 self.bad(
                     "coupling.macro_step",
-                    h,
+                    num(h),
                     &format!(
                         "must be a whole multiple of time.dt_fluid = {}",
                         s.time.dt_fluid
@@ -1000,7 +1010,7 @@ impl Check<'_> {
             if h > s.time.t_end * (1.0 + 1e-12) {
                 self.bad(
                     "coupling.macro_step",
-                    h,
+                    num(h),
                     &format!("is longer than the run (time.t_end = {})", s.time.t_end),
                 )?;
             }
