@@ -276,3 +276,161 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+/// Entries of `dir` whose name starts with `prefix`.
+fn leftovers(dir: &Path, prefix: &str) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|r| {
+            r.flatten()
+                .map(|e| e.file_name().to_string_lossy().to_string())
+                .filter(|n| n.starts_with(prefix))
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+#[test]
+fn temporary_folders_are_removed_on_an_error_and_on_sigterm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let own_tmp = d.join("tmp");
+    std::fs::create_dir_all(&own_tmp).unwrap();
+    // An archive that unpacks but whose model description is not XML: the error path.
+    hotbed::master::archive::write_fmu(
+        &d.join("bad.fmu"),
+        &[(
+            "modelDescription.xml".into(),
+            b"<fmiModelDescription".to_vec(),
+        )],
+    )
+    .unwrap();
+    std::fs::write(
+        d.join("system.toml"),
+        "t_end = 0.1\nstep = 0.01\nscheme = \"jacobi\"\n[[unit]]\nname = \"a\"\nfmu = \"bad.fmu\"\n",
+    )
+    .unwrap();
+    let o = hotbed(d, &["cosim", "system.toml", "--out", "cosim"])
+        .env("TMPDIR", &own_tmp)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("bad.fmu"), "{err}");
+    assert!(
+        leftovers(&own_tmp, "hotbed-").is_empty(),
+        "{:?}",
+        leftovers(&own_tmp, "")
+    );
+    // SIGTERM while a bed settles (export stages its resources in a temporary folder): the
+    // process exits at once and leaves no temporary folder.
+    let slow = std::fs::read_to_string(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"),
+    )
+    .unwrap()
+    .replace("settle_time = \"0.04 s\"", "settle_time = \"30 s\"")
+    .replace("seed = 3", "seed = 77");
+    std::fs::write(d.join("slow.toml"), slow).unwrap();
+    let cache = d.join("cache");
+    let child = hotbed(d, &["export", "slow.toml", "--out", "fmus"])
+        .env("TMPDIR", &own_tmp)
+        .env("HOTBED_CACHE_DIR", &cache)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(143),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        leftovers(&own_tmp, "hotbed-").is_empty(),
+        "{:?}",
+        leftovers(&own_tmp, "")
+    );
+    assert!(leftovers(&cache, "").iter().all(|n| !n.ends_with(".dat")));
+}
+
+#[test]
+fn a_damaged_bed_cache_entry_is_detected_and_the_bed_settled_again() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let cache = d.join("cache");
+    std::fs::copy(
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"),
+        d.join("tiny.toml"),
+    )
+    .unwrap();
+    let export = || {
+        let o = hotbed(d, &["export", "tiny.toml", "--out", "fmus"])
+            .env("HOTBED_CACHE_DIR", &cache)
+            .env("RUST_LOG", "warn")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        (
+            String::from_utf8_lossy(&o.stderr).to_string(),
+            std::fs::read(d.join("fmus/hotbed_dem.fmu")).unwrap(),
+        )
+    };
+    let (_, first) = export();
+    let beds: Vec<String> = leftovers(&cache, "")
+        .into_iter()
+        .filter(|n| n.ends_with(".dat"))
+        .collect();
+    assert_eq!(beds.len(), 1, "{beds:?}");
+    let bed = cache.join(&beds[0]);
+    let good = std::fs::read(&bed).unwrap();
+    // A changed particle position (still a well-formed bed file): caught by the hash.
+    let text = String::from_utf8(good.clone()).unwrap();
+    let line = text.lines().nth(3).unwrap().to_string();
+    let mut fields: Vec<String> = line.split(' ').map(|s| s.to_string()).collect();
+    fields[1] = "5e-3".into();
+    std::fs::write(&bed, text.replacen(&line, &fields.join(" "), 1)).unwrap();
+    let (err, again) = export();
+    assert!(
+        err.contains("does not match") && err.contains(&beds[0]),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read(&bed).unwrap(),
+        good,
+        "the bed is settled again, identically"
+    );
+    assert!(
+        first == again,
+        "the exported DEM FMU differs after the rebuild"
+    );
+    // A truncated bed: caught too.
+    std::fs::write(&bed, &good[..good.len() / 2]).unwrap();
+    let (err, again) = export();
+    assert!(err.contains("does not match"), "{err}");
+    assert!(first == again);
+}
+
+#[test]
+fn a_write_failure_names_the_file_and_the_rest_is_still_written() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let f = scene_file(d, 0.001, 3600.0);
+    let text = std::fs::read_to_string(&f).unwrap();
+    std::fs::write(&f, text.replace("[0.0025, 0.005]", "[0.0005, 0.001]")).unwrap();
+    // summary.json cannot be written (a folder is in its place).
+    std::fs::create_dir_all(d.join("run/summary.json/x")).unwrap();
+    let o = hotbed(d, &["run", "scene.toml", "--out", "run"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{err}");
+    assert!(err.contains("run/summary.json"), "{err}");
+    // series.csv, the plots and the final checkpoint are there all the same.
+    let series = std::fs::read_to_string(d.join("run/series.csv")).unwrap();
+    assert_eq!(series.lines().count(), 1 + 1 + 2);
+    assert!(d.join("run/porosity_snapshots.png").is_file());
+    let cks = hotbed::checkpoint::list(&d.join("run/checkpoints"));
+    assert_eq!(cks.iter().map(|c| c.0).max(), Some(40));
+}
