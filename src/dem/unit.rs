@@ -8,8 +8,9 @@
 //! * Outputs: the coupling blocks `porosity`, `beta`, `alpha_x/y/z`, `heat_source`, `heat_coeff`
 //!   (see [`super::coupling`]) and the scalars `n_particles`, `kinetic_energy` \[J\],
 //!   `mean_particle_temperature` \[K\], `particle_enthalpy` \[J\], `max_overlap_ratio` \[-\].
-//!   They are computed from the initial bed at exit_initialization and after every step, for the
-//!   scene's macro step (the heat rates are exponential-exact for that step size).
+//!   They are computed from the initial bed at exit_initialization (for the scene's macro step,
+//!   the DefaultExperiment stepSize) and after every step for the size of that step: the heat
+//!   rates are exponential-exact for the step the master takes (see [`DemUnit`]'s `do_step`).
 //! * Fixed parameters: gas `gas_viscosity`, `gas_conductivity`, `gas_cp`; contact `k_n`, `k_t`,
 //!   `e_n`, `beta_0`, `friction`; `particle_cp`; `output_dir` (String; empty = no snapshots) and
 //!   `vtk_interval` \[s\] (0 = none): legacy VTK particle snapshots `dem_NNNNN.vtk`.
@@ -79,6 +80,10 @@ pub struct DemCore {
     pub initialized: bool,
     pub next_vtk: f64,
     pub vtk_count: u32,
+    /// The communication step the published heat fields (and the solver's heat rates) are
+    /// exponential-exact for \[s\]: the scene's macro step until the first step, then the last
+    /// step taken.
+    pub outputs_dt: f64,
 }
 
 pub struct DemUnit {
@@ -241,6 +246,7 @@ impl DemUnit {
             initialized: false,
             next_vtk: 0.0,
             vtk_count: 0,
+            outputs_dt: scene.macro_step(),
         };
         core.outputs = core
             .solver
@@ -357,6 +363,7 @@ impl Unit for DemUnit {
         c.solver = solver;
         c.inputs.validate(&self.scene.domain.grid())?;
         c.outputs = c.solver.coupling_fields(&c.inputs, self.scene.macro_step());
+        c.outputs_dt = self.scene.macro_step();
         c.initialized = true;
         c.next_vtk = c.time;
         self.write_snapshots()
@@ -469,6 +476,18 @@ impl Unit for DemUnit {
         self.core.time
     }
 
+    fn internal_step(&self) -> Option<f64> {
+        Some(self.core.solver.params.dt)
+    }
+
+    /// One communication step. The particle heat exchange over `h` uses the heat rates of the
+    /// published `heat_source` / `heat_coeff` (the ones the gas was given), so the gas and the
+    /// particles exchange the same energy whatever `h`. Those rates are exponential-exact for
+    /// `outputs_dt`, the size of the previous step (the DefaultExperiment stepSize before the
+    /// first): a master keeping its step size gets exact rates from its first (or second)
+    /// step on; the first step after a change of size keeps the previous rates if they cannot
+    /// overshoot, else it is refused with the reason. After the step the outputs are rebuilt
+    /// for `h`.
     fn do_step(&mut self, t: f64, h: f64, _log: &Log) -> UnitResult {
         if !self.core.initialized {
             return Err("do_step before exit_initialization".into());
@@ -476,14 +495,35 @@ impl Unit for DemUnit {
         let grid = self.scene.domain.grid();
         self.core.inputs.validate(&grid)?;
         let backup = self.core.clone();
-        let macro_step = self.scene.macro_step();
         let c = &mut self.core;
+        if (h - c.outputs_dt).abs() > 1e-9 * h {
+            // Rates built for outputs_dt used over h: the fraction of the particle-gas
+            // temperature difference closed in one step must stay <= 1 (no overshoot).
+            let p = &c.solver.particles;
+            let cp = c.solver.params.cp;
+            let worst = c
+                .solver
+                .heat_rate
+                .iter()
+                .zip(&p.mass)
+                .map(|(r, m)| r * h / (m * cp))
+                .fold(0.0, f64::max);
+            if worst > 1.0 {
+                return Err(format!(
+                    "communication step {h} s: the published heat fields are built for steps \
+                     of {} s; over {h} s the particles would overshoot the gas temperature \
+                     (factor {worst:.3} > 1): change the step size gradually",
+                    c.outputs_dt
+                ));
+            }
+        }
         let mut r = c
             .solver
             .advance(h, Some(&c.inputs))
             .map_err(|e| e.to_string());
         if r.is_ok() {
-            c.outputs = c.solver.coupling_fields(&c.inputs, macro_step);
+            c.outputs = c.solver.coupling_fields(&c.inputs, h);
+            c.outputs_dt = h;
             c.time = t + h;
             r = self.write_snapshots();
         }

@@ -377,6 +377,10 @@ impl Unit for GasUnit {
         self.gas.time()
     }
 
+    fn internal_step(&self) -> Option<f64> {
+        Some(self.gas.dt_fluid())
+    }
+
     fn do_step(&mut self, _t: f64, h: f64, log: &Log) -> UnitResult {
         let dt = self.gas.dt_fluid();
         let n = steps_in(h, dt).map_err(|_| {
@@ -386,13 +390,37 @@ impl Unit for GasUnit {
         self.gas
             .set_coupling(&self.input)
             .map_err(|e| e.to_string())?;
+        // With several fluid steps per communication step, the interphase heat
+        // h (heat_source - heat_coeff T) is taken as one implicit lump in the last fluid step
+        // (sources scaled by h / dt, none before): the gas then receives exactly what the DEM
+        // gives the particles over h with the temperature it is sent at the end, so gas +
+        // particle enthalpy is conserved for any communication step (one fluid step: as before).
+        let lump = (n > 1).then(|| {
+            let mut first = self.input.clone();
+            first.heat_source.fill(0.0);
+            first.heat_coeff.fill(0.0);
+            let mut last = self.input.clone();
+            let scale = h / dt;
+            last.heat_source.iter_mut().for_each(|x| *x *= scale);
+            last.heat_coeff.iter_mut().for_each(|x| *x *= scale);
+            (first, last)
+        });
+        if let Some((first, _)) = &lump {
+            self.gas.set_coupling(first).map_err(|e| e.to_string())?;
+        }
         let mut backup = self
             .backup
             .take()
             .unwrap_or_else(|| self.gas.state().clone());
         backup.clone_from(self.gas.state());
         let last = self.last;
-        for _ in 0..n {
+        for k in 0..n {
+            if k + 1 == n {
+                if let Some((_, lumped)) = &lump {
+                    // Validated with the inputs above (a positive scale keeps heat_coeff >= 0).
+                    let _ = self.gas.set_coupling(lumped);
+                }
+            }
             // the unit's backup covers the whole communication step
             match self.gas.step_unguarded(dt) {
                 Ok(st) => self.last = st,
@@ -404,8 +432,14 @@ impl Unit for GasUnit {
                 }
             }
         }
+        // A failed snapshot write fails the step: back to the state (and time) before it.
+        let r = self.write_vtk(log);
+        if r.is_err() {
+            let _ = self.gas.set_state(&backup);
+            self.last = last;
+        }
         self.backup = Some(backup);
-        self.write_vtk(log)
+        r
     }
 
     fn reset(&mut self, _log: &Log) -> UnitResult {

@@ -348,6 +348,7 @@ pub unsafe fn instantiate<U: Unit>(
             runs: Vec::new(),
             snapshots: HashSet::new(),
             serialized: None,
+            stop_time: None,
         });
         Box::into_raw(inst) as fmi2Component
     }));
@@ -414,6 +415,7 @@ pub unsafe fn setup_experiment<U: Unit>(
                 inst.unit
                     .setup_experiment(start_time, stop)
                     .map_err(Fail::Unit)?;
+                inst.stop_time = stop;
                 Ok(fmi2OK)
             },
         )
@@ -473,6 +475,7 @@ pub unsafe fn reset<U: Unit>(c: fmi2Component) -> fmi2Status {
         with_instance::<U>(c, "fmi2Reset", allowed::ALIVE, |inst| {
             inst.unit.reset(&inst.log).map_err(Fail::Unit)?;
             inst.state = MachineState::Instantiated;
+            inst.stop_time = None;
             inst.last_error = None;
             Ok(fmi2OK)
         })
@@ -505,6 +508,19 @@ fn plan(vr: &VrMap, base: BaseType, vrs: &[u32], runs: &mut Vec<Run>) -> Result<
             to: j,
         });
         i = j;
+    }
+    Ok(())
+}
+
+/// Refuse an `nvr` larger than the number of value references of `base` before the arrays are
+/// touched: such an nvr is a master bug (or a garbage count), and building a slice of it would
+/// read past the master's arrays.
+fn check_nvr(vr: &VrMap, base: BaseType, nvr: usize) -> Result<(), Fail> {
+    let n = vr.count(base) as usize;
+    if nvr > n {
+        return reject(format!(
+            "nvr = {nvr} is larger than the number of {base:?} variables ({n}): refused"
+        ));
     }
     Ok(())
 }
@@ -567,6 +583,7 @@ unsafe fn get_values<U: Unit, T>(
             if vr.is_null() || value.is_null() {
                 return reject(format!("vr or value is NULL with nvr = {nvr}"));
             }
+            check_nvr(&inst.vr, base, nvr)?;
             let vrs = std::slice::from_raw_parts(vr, nvr);
             let out = std::slice::from_raw_parts_mut(value, nvr);
             let mut runs = std::mem::take(&mut inst.runs);
@@ -604,6 +621,7 @@ unsafe fn set_values<U: Unit, T>(
             if vr.is_null() || value.is_null() {
                 return reject(format!("vr or value is NULL with nvr = {nvr}"));
             }
+            check_nvr(&inst.vr, base, nvr)?;
             let vrs = std::slice::from_raw_parts(vr, nvr);
             let vals = std::slice::from_raw_parts(value, nvr);
             let mut runs = std::mem::take(&mut inst.runs);
@@ -715,6 +733,7 @@ pub unsafe fn get_string<U: Unit>(
             if vr.is_null() || value.is_null() {
                 return reject(format!("vr or value is NULL with nvr = {nvr}"));
             }
+            check_nvr(&inst.vr, BaseType::String, nvr)?;
             let vrs = std::slice::from_raw_parts(vr, nvr);
             let out = std::slice::from_raw_parts_mut(value, nvr);
             inst.strings.clear();
@@ -816,8 +835,9 @@ pub unsafe fn set_string<U: Unit>(
     value: *const fmi2String,
 ) -> fmi2Status {
     unsafe {
-        // Check every string before the first write.
-        if nvr > 0 && !value.is_null() {
+        // Check every string before the first write (an absurd nvr is refused below first).
+        let bound = instance_ptr::<U>(c).map(|p| (*p).vr.count(BaseType::String) as usize);
+        if nvr > 0 && !value.is_null() && bound.is_some_and(|b| nvr <= b) {
             for (i, &p) in std::slice::from_raw_parts(value, nvr).iter().enumerate() {
                 let bad = if p.is_null() {
                     Some("NULL")
@@ -849,6 +869,10 @@ pub unsafe fn set_string<U: Unit>(
 }
 
 // ---------------------------------------------------------------- stepping
+
+/// Most internal steps one fmi2DoStep may take ([`Unit::internal_step`]); a larger step is
+/// refused before anything runs.
+pub const MAX_INTERNAL_STEPS: u64 = 1_000_000;
 
 /// Relative tolerance of the communication-point check: the master's time and the unit's
 /// accumulate the same steps in different order, so they may differ by a few ulps per step.
@@ -882,6 +906,28 @@ pub unsafe fn do_step<U: Unit>(
                     current - t,
                     time_tolerance(current)
                 ));
+            }
+            // FMI 2.0 §4.2.3 / §2.1.6: with stopTimeDefined the slave is not asked to compute
+            // past stopTime.
+            if let Some(stop) = inst.stop_time {
+                if current + h > stop + time_tolerance(stop) {
+                    return reject(format!(
+                        "the step {current:e} + {h:e} s ends at {:e} s, past the stopTime \
+                         {stop:e} s defined in fmi2SetupExperiment",
+                        current + h
+                    ));
+                }
+            }
+            // A step needing an absurd number of internal steps is refused at once instead of
+            // running (practically) forever.
+            if let Some(dt) = inst.unit.internal_step() {
+                let n = h / dt;
+                if n.is_nan() || n > MAX_INTERNAL_STEPS as f64 {
+                    return reject(format!(
+                        "communicationStepSize {h:e} s needs {n:.3e} internal steps of {dt:e} s, \
+                         more than the limit {MAX_INTERNAL_STEPS}: take smaller steps"
+                    ));
+                }
             }
             inst.unit
                 .do_step(current, h, &inst.log)

@@ -132,6 +132,8 @@ pub struct Instance<U: Unit> {
     /// Last fmi2SerializedFMUstateSize result (state address, bytes), reused by
     /// fmi2SerializeFMUstate so a large state is encoded once.
     pub(crate) serialized: Option<(usize, Vec<u8>)>,
+    /// The stopTime given to fmi2SetupExperiment (stopTimeDefined): no step may end past it.
+    pub(crate) stop_time: Option<f64>,
 }
 
 impl<U: Unit> Instance<U> {

@@ -27,9 +27,12 @@
 //!
 //! # Errors
 //! - Calls the shell rejects before anything changed (wrong state, NULL pointer, unknown value
-//!   reference, setting an output or a fixed parameter after initialization, DoStep time
-//!   mismatch or `h <= 0`, a bad FMU-state buffer) return fmi2Error, log why, and leave the
-//!   state machine where it was (as the Reference-FMUs do).
+//!   reference, an `nvr` larger than the number of variables of that base type, setting an
+//!   output or a fixed parameter after initialization, DoStep time mismatch, `h <= 0`, a step
+//!   ending past the stopTime of fmi2SetupExperiment, a step needing more than
+//!   [`glue::MAX_INTERNAL_STEPS`] internal steps of [`Unit::internal_step`], a bad FMU-state
+//!   buffer) return fmi2Error, log why, and leave the state machine where it was (as the
+//!   Reference-FMUs do).
 //! - An `Err` from the unit in a call that changes it (DoStep, Set*, the mode changes, Reset,
 //!   SetFMUstate) returns fmi2Error and moves the instance to the **error** state. The unit
 //!   contract says a failed `do_step` leaves the unit as before the call, so in the error state

@@ -77,7 +77,14 @@ pub trait Unit: Sized + Send + 'static {
     /// Unit time \[s\].
     fn time(&self) -> f64;
 
-    /// Advance from `t` (equal to [`Unit::time`], checked by the shell) by `h > 0`.
+    /// The unit's internal (solver) step \[s\], if it has a fixed one: the shell refuses an
+    /// fmi2DoStep needing more than [`crate::glue::MAX_INTERNAL_STEPS`] of them at once.
+    fn internal_step(&self) -> Option<f64> {
+        None
+    }
+
+    /// Advance from `t` (equal to [`Unit::time`], checked by the shell) by `h > 0`, which
+    /// ends at or before the stopTime of fmi2SetupExperiment (checked by the shell).
     /// On `Err` the unit's state must be as it was before the call.
     fn do_step(&mut self, t: f64, h: f64, log: &Log) -> UnitResult;
 

@@ -216,6 +216,10 @@ impl Unit for TestUnit {
     fn time(&self) -> f64 {
         self.s.t
     }
+    /// A nominal internal step of 1 us: the shell refuses steps over 1 s (10^6 of them).
+    fn internal_step(&self) -> Option<f64> {
+        Some(1e-6)
+    }
     fn do_step(&mut self, t: f64, h: f64, log: &Log) -> UnitResult {
         if self.s.panic_next {
             panic!("unit asked to panic at t = {t}");

@@ -1,0 +1,176 @@
+//! Our units strict where FMI 2.0 says so: DefaultExperiment, stopTime, huge steps, a failed
+//! step that changes nothing, and DEM heat fields built for the step the master takes. Each
+//! test names the FMI 2.0 clause it checks.
+
+mod common;
+
+use fmi2_shell::{Log, Unit};
+use hotbed::dem::DemUnit;
+use hotbed::gas::GasUnit;
+use hotbed::master::unit::{CoSimUnit, FmuUnit};
+use hotbed::master::{Fmu, FmuInstance};
+use std::path::Path;
+use std::sync::Arc;
+
+const H: f64 = 2.5e-5; // the tiny scene's macro step = dt_fluid
+
+fn open(k: usize, name: &str) -> FmuUnit {
+    let fmu = Arc::new(Fmu::open(&common::tiny_fmus()[k]).expect("open FMU"));
+    FmuUnit {
+        inst: FmuInstance::instantiate(fmu, name).expect("instantiate"),
+    }
+}
+
+/// The resources folder of tiny FMU `k`, unpacked into `dir`.
+fn resources(k: usize, dir: &Path) -> std::path::PathBuf {
+    hotbed::master::archive::extract(&common::tiny_fmus()[k], dir).unwrap();
+    dir.join("resources")
+}
+
+/// FMI 2.0 §2.2.5 (DefaultExperiment): both model descriptions give startTime 0, the scene's
+/// stopTime and its macro step as stepSize.
+#[test]
+fn fmi2_2_2_5_default_experiment_in_both_model_descriptions() {
+    let scene = common::tiny();
+    for k in 0..2 {
+        let fmu = Fmu::open(&common::tiny_fmus()[k]).unwrap();
+        let e = fmu
+            .description
+            .default_experiment
+            .clone()
+            .expect("a DefaultExperiment");
+        assert_eq!(e.start_time, Some(0.0));
+        assert_eq!(e.stop_time, Some(scene.time.t_end));
+        assert_eq!(e.step_size, Some(scene.macro_step()));
+        assert_eq!(e.step_size, Some(H));
+    }
+}
+
+/// FMI 2.0 §4.2.3 (fmi2DoStep; stopTime of fmi2SetupExperiment): both units refuse a step
+/// past stopTime and a huge step (1e300 s: today's alternative is a hang) at once with
+/// fmi2Error and a logged reason, and step on normally afterwards.
+#[test]
+fn fmi2_4_2_3_units_refuse_huge_steps_and_steps_past_stop_time() {
+    for k in 0..2 {
+        let name = if k == 0 { "gas" } else { "dem" };
+        let mut u = open(k, name);
+        u.setup(0.0, None).unwrap();
+        u.enter_init().unwrap();
+        u.exit_init().unwrap();
+        let t0 = std::time::Instant::now();
+        let e = u.do_step(0.0, 1e300).unwrap_err().to_string();
+        assert!(
+            e.contains("internal steps") && e.contains("fmi2Error"),
+            "{e}"
+        );
+        let e = u.do_step(0.0, 30.0).unwrap_err().to_string();
+        assert!(e.contains("internal steps"), "{e}");
+        assert!(t0.elapsed().as_secs_f64() < 2.0, "refused at once");
+        u.do_step(0.0, H).unwrap();
+        // With a stopTime.
+        let mut u = open(k, name);
+        u.setup(0.0, Some(2.0 * H)).unwrap();
+        u.enter_init().unwrap();
+        u.exit_init().unwrap();
+        let e = u.do_step(0.0, 3.0 * H).unwrap_err().to_string();
+        assert!(e.contains("past the stopTime"), "{e}");
+        u.do_step(0.0, H).unwrap();
+        u.do_step(H, H).unwrap();
+        let e = u.do_step(2.0 * H, H).unwrap_err().to_string();
+        assert!(e.contains("past the stopTime"), "{e}");
+    }
+}
+
+/// FMI 2.0 §4.2.3 (fmi2DoStep returns fmi2Error: the slave's state is as before the call,
+/// our unit contract): a snapshot that cannot be written fails the step, and the unit's time
+/// and state are exactly those before it (gas and DEM).
+#[test]
+fn fmi2_4_2_3_failed_step_leaves_time_and_state_as_before() {
+    let log = Log::silent();
+    // Gas: VTK snapshots every step into a folder that cannot exist.
+    let dir = tempfile::tempdir().unwrap();
+    let res = resources(0, dir.path());
+    let scene = std::fs::read_to_string(res.join("scene.toml")).unwrap();
+    let scene: String = scene
+        .lines()
+        .map(|l| {
+            if l.trim_start().starts_with("vtk_interval") {
+                "vtk_interval = 2.5e-5".to_string()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    std::fs::write(res.join("scene.toml"), scene).unwrap();
+    let mut g = GasUnit::instantiate(Some(&res), &log).unwrap();
+    let out_dir = g.variables().find("output_dir").unwrap();
+    g.set_string(out_dir, "/dev/null/not-a-folder").unwrap();
+    g.enter_initialization(&log).unwrap();
+    g.exit_initialization(&log).unwrap();
+    let before = bincode::serialize(&g.save_state()).unwrap();
+    let e = g.do_step(0.0, H, &log).unwrap_err();
+    assert!(e.contains("VTK"), "{e}");
+    assert_eq!(g.time(), 0.0, "gas time unchanged");
+    assert_eq!(bincode::serialize(&g.save_state()).unwrap(), before);
+    // DEM: snapshots into a folder that is replaced by a file after initialisation.
+    let dir = tempfile::tempdir().unwrap();
+    let res = resources(1, dir.path());
+    let snaps = dir.path().join("snaps");
+    let mut d = DemUnit::instantiate(Some(&res), &log).unwrap();
+    let v = |u: &DemUnit, n: &str| u.variables().find(n).unwrap();
+    d.set_string(v(&d, "output_dir"), &snaps.display().to_string())
+        .unwrap();
+    d.set_real(v(&d, "vtk_interval"), 0, &[H]).unwrap();
+    d.enter_initialization(&log).unwrap();
+    d.exit_initialization(&log).unwrap();
+    std::fs::remove_dir_all(&snaps).unwrap();
+    std::fs::write(&snaps, "a file where the folder was").unwrap();
+    let before = bincode::serialize(&d.save_state()).unwrap();
+    assert!(d.do_step(0.0, H, &log).is_err());
+    assert_eq!(d.time(), 0.0, "DEM time unchanged");
+    assert_eq!(bincode::serialize(&d.save_state()).unwrap(), before);
+}
+
+/// The DEM's heat fields are exponential-exact for the communication step the master takes,
+/// not only for the scene's macro step: after a step of 4 h the published heat_coeff and
+/// heat_source are those built for 4 h.
+#[test]
+fn dem_heat_fields_built_for_the_step_taken() {
+    let log = Log::silent();
+    let dir = tempfile::tempdir().unwrap();
+    let res = resources(1, dir.path());
+    let mut d = DemUnit::instantiate(Some(&res), &log).unwrap();
+    d.enter_initialization(&log).unwrap();
+    d.exit_initialization(&log).unwrap();
+    let cells = d.save_state().outputs.heat_coeff.len();
+    let read = |d: &DemUnit, name: &str| {
+        let mut v = vec![0.0; cells];
+        d.get_real(d.variables().find(name).unwrap(), 0, &mut v)
+            .unwrap();
+        v
+    };
+    // Hot gas so that there is something to exchange.
+    let t_gas = d.variables().find("T_gas").unwrap();
+    d.set_real(t_gas, 0, &vec![500.0; cells]).unwrap();
+    let h = 4.0 * H;
+    d.do_step(0.0, h, &log).unwrap();
+    d.do_step(h, h, &log).unwrap();
+    let state = d.save_state();
+    let (hc, hs) = (read(&d, "heat_coeff"), read(&d, "heat_source"));
+    let mut s = d.solver().clone();
+    let for_h = s.coupling_fields(&state.inputs, h);
+    let mut s = d.solver().clone();
+    let for_macro = s.coupling_fields(&state.inputs, H);
+    assert_eq!(hc, for_h.heat_coeff);
+    assert_eq!(hs, for_h.heat_source);
+    assert_ne!(
+        hc, for_macro.heat_coeff,
+        "built for the step taken, not the macro step"
+    );
+    assert!(hc.iter().any(|&x| x > 0.0));
+    // Exponential-exact: per particle (1 - e^{-H}) / H with H = hA dt / (m cp), so the
+    // coefficient for the longer step is smaller.
+    let (a, b): (f64, f64) = (hc.iter().sum(), for_macro.heat_coeff.iter().sum());
+    assert!(a < b, "{a} vs {b}");
+}
