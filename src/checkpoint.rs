@@ -85,10 +85,12 @@ pub struct Loaded {
     pub units: Vec<(String, Vec<u8>)>,
 }
 
-/// Hash of what a checkpoint must agree with: the scene as run, less its output folder.
+/// Hash of what a checkpoint must agree with: the scene as run, less its output folder and
+/// checkpoint interval (neither changes a result).
 pub fn scene_hash(scene: &crate::scene::Scene) -> String {
     let mut s = scene.clone();
     s.output.dir = String::new();
+    s.output.checkpoint_interval = 0.0;
     let mut h = fmi2_shell::hash::Fnv128::default();
     h.write(s.to_toml().as_bytes());
     format!("{:032x}", h.finish())

@@ -133,6 +133,11 @@ pub fn make_units(
     out: &Path,
     in_process: bool,
 ) -> Result<Vec<Box<dyn CoSimUnit>>, RunError> {
+    // The checkpoint interval is the master's business: kept out of the units' scene (their
+    // GUIDs hash it), so a resume with another interval still loads their states.
+    let mut unit_scene = scene.clone();
+    unit_scene.output.checkpoint_interval = 0.0;
+    let scene = &unit_scene;
     let io = |e: std::io::Error| RunError::Io(format!("{}: {e}", out.display()));
     let gas_res = unit_resources(scene, "gas")?;
     let dem_res = unit_resources(scene, "dem")?;
@@ -206,6 +211,15 @@ pub fn effective_scene(scene: &Scene, opts: &RunOptions) -> Result<Scene, RunErr
     }
     if let Some(h) = opts.macro_step {
         scene.coupling.macro_step = Some(h);
+    }
+    // Not written into the scene: the units' GUIDs hash the scene, and a resume may use
+    // another interval.
+    if let Some(c) = opts.checkpoint_interval {
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(RunError::Io(format!(
+                "--checkpoint-interval {c}: must be a finite number of seconds >= 0"
+            )));
+        }
     }
     scene
         .validate("(run options)")

@@ -130,6 +130,18 @@ const CASES: &[(&str, &str, &str, &str)] = &[
 
 #[test]
 fn every_bad_value_is_refused_at_parse_time_naming_file_key_and_value() {
+    // HOTBED_DUMP_BAD_SCENES=DIR writes each case as DIR/case-NN.toml (and DIR/cases.tsv) for
+    // bench/robustness/run.sh, which counts how a given hotbed binary handles them.
+    let dump = std::env::var_os("HOTBED_DUMP_BAD_SCENES").map(PathBuf::from);
+    if let Some(d) = &dump {
+        std::fs::create_dir_all(d).unwrap();
+        let mut tsv = String::from("case\tkey\tvalue\n");
+        for (n, (from, to, key, value)) in CASES.iter().enumerate() {
+            std::fs::write(d.join(format!("case-{n:02}.toml")), with(from, to)).unwrap();
+            tsv.push_str(&format!("case-{n:02}\t{key}\t{value}\n"));
+        }
+        std::fs::write(d.join("cases.tsv"), tsv).unwrap();
+    }
     let t0 = std::time::Instant::now();
     for (from, to, key, value) in CASES {
         let text = with(from, to);
