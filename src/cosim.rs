@@ -11,7 +11,7 @@
 //! omega = 0.5           # iterative: relaxation factor in (0, 1]
 //! tolerance = 1e-6      # iterative: scaled residual that ends a step's iterations
 //! max_iterations = 10   # iterative: iterations per step at most
-//! # Optional: what cosim.csv records (default: every output element of blocks up to 64).
+//! # Optional: what cosim.csv records (default: every output element of blocks up to 32).
 //! record = ["gas.gas_mass", "dem.porosity[17]"]
 //! [[unit]]
 //! name = "dem"
@@ -50,7 +50,7 @@ use std::path::{Path, PathBuf};
 /// Output blocks of at most this many elements are recorded element by element in cosim.csv
 /// by default (`y[1]`, `y[2]`, ...); larger ones are field blocks, recorded only when named
 /// in `record`.
-pub const RECORD_BLOCK_LIMIT: usize = 64;
+pub const RECORD_BLOCK_LIMIT: usize = 32;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -158,18 +158,9 @@ pub fn coupling(spec: &SystemFile, scheme: &str) -> crate::scene::Coupling {
 /// shortened so that it ends at `t_end` exactly (a remainder below 1e-9 steps is merged into
 /// the step before, so no step is a rounding artefact). Each point is `k * step`, not a sum, so
 /// no error accumulates.
-pub fn communication_points(t_end: f64, step: f64) -> Vec<f64> {
-    let mut pts = vec![0.0];
-    let mut k = 1u64;
-    loop {
-        let t = k as f64 * step;
-        if t >= t_end - 1e-9 * step {
-            pts.push(t_end);
-            return pts;
-        }
-        pts.push(t);
-        k += 1;
-    }
+pub fn communication_points(t_end: f64, step: f64) -> impl Iterator<Item = f64> {
+    let n = ((t_end / step - 1e-9).ceil().max(1.0)) as u64;
+    (0..=n).map(move |k| if k == n { t_end } else { k as f64 * step })
 }
 
 /// One recorded column: unit, header, base type, value reference.
@@ -333,9 +324,8 @@ pub fn run(path: &Path, out: &Path, scheme: Option<&str>) -> Result<PathBuf, Str
     csv.push('\n');
     row(&mut sys, &cols, 0.0, &mut csv).map_err(|e| e.to_string())?;
     let mut result = Ok(());
-    let pts = communication_points(spec.t_end, spec.step);
-    for w in pts.windows(2) {
-        let (t, t_next) = (w[0], w[1]);
+    let mut pts = communication_points(spec.t_end, spec.step).peekable();
+    while let (Some(t), Some(&t_next)) = (pts.next(), pts.peek()) {
         match sch.advance(&mut sys, t, t_next - t) {
             Ok(_) => row(&mut sys, &cols, t_next, &mut csv).map_err(|e| e.to_string())?,
             Err(e) => {

@@ -352,11 +352,18 @@ fn fmi2_4_2_3_last_step_shortened_never_past_stop_time() {
     assert_eq!(*t.last().unwrap(), 0.35);
     assert!((lastf(&rows, "a.h_last") - 0.05).abs() < 1e-12);
     // Communication points: k * step, then t_end; no sliver step from rounding.
-    let p = hotbed::cosim::communication_points(1.0, 0.1);
+    let pts = |a, b| hotbed::cosim::communication_points(a, b).collect::<Vec<f64>>();
+    let p = pts(1.0, 0.1);
     assert_eq!(p.len(), 11);
     assert_eq!(p[10], 1.0);
     assert_eq!(p[3], 3.0 * 0.1);
-    assert_eq!(hotbed::cosim::communication_points(0.05, 0.1), [0.0, 0.05]);
+    assert_eq!(pts(0.05, 0.1), [0.0, 0.05]);
+    assert_eq!(pts(0.35, 0.1), [0.0, 0.1, 0.2, 0.30000000000000004, 0.35]);
+    assert_eq!(
+        pts(1.0 + 1e-13, 0.1).len(),
+        11,
+        "a rounding remainder is no step"
+    );
 }
 
 /// FMI 2.0 §4.3.1 (canGetAndSetFMUstate) and §4.2.3 (noSetFMUStatePriorToCurrentPoint): the
