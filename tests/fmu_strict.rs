@@ -174,3 +174,38 @@ fn dem_heat_fields_built_for_the_step_taken() {
     let (a, b): (f64, f64) = (hc.iter().sum(), for_macro.heat_coeff.iter().sum());
     assert!(a < b, "{a} vs {b}");
 }
+
+/// A change of step size that the kept heat rates cannot take is refused with the reason, not
+/// run into an overshoot: with a particle heat capacity so small that the particles reach the
+/// gas temperature within one macro step (hA h / (m cp) ~ 10), rates built for h used over 4 h
+/// would close 4 times the temperature difference. Steps of h (and shorter) run.
+#[test]
+fn dem_refuses_a_step_whose_heat_rates_would_overshoot() {
+    let log = Log::silent();
+    let dir = tempfile::tempdir().unwrap();
+    let res = resources(1, dir.path());
+    let mut d = DemUnit::instantiate(Some(&res), &log).unwrap();
+    let cp = d.variables().find("particle_cp").unwrap();
+    d.set_real(cp, 0, &[1e-3]).unwrap();
+    d.enter_initialization(&log).unwrap();
+    d.exit_initialization(&log).unwrap();
+    let cells = d.save_state().outputs.heat_coeff.len();
+    let t_gas = d.variables().find("T_gas").unwrap();
+    d.set_real(t_gas, 0, &vec![500.0; cells]).unwrap();
+    let before = bincode::serialize(&d.save_state()).unwrap();
+    let e = d.do_step(0.0, 4.0 * H, &log).unwrap_err();
+    assert!(e.contains("overshoot") && e.contains("factor"), "{e}");
+    assert_eq!(bincode::serialize(&d.save_state()).unwrap(), before);
+    d.do_step(0.0, H, &log).unwrap();
+    d.do_step(H, 0.5 * H, &log)
+        .unwrap_or_else(|e| panic!("a shorter step: {e}"));
+    // Exponential-exact steps: the particles (300 K) approach the 500 K gas, never pass it.
+    let t = &d.solver().particles.temperature;
+    let (lo, hi) = t
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(
+        lo > 400.0 && hi <= 500.0,
+        "particle temperatures {lo} .. {hi} K"
+    );
+}
