@@ -201,23 +201,71 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
         }
         _ => return Ok(Vec::new()),
     }
-    let dir = bed_cache_dir();
-    let key = bed_key(scene);
-    let file = dir.join(format!("{key}.dat"));
-    let sum = dir.join(format!("{key}.fnv64"));
-    if let Some(bytes) = cached_bed(&file, &sum) {
-        return Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)]);
+    let settled = cached_or_build(&format!("{}.dat", bed_key(scene)), || {
+        let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
+        Ok((bed, None))
+    })?;
+    let Some(p) = scene.preparation.as_ref().filter(|p| p.fluidize) else {
+        return Ok(vec![(crate::dem::BED_RESOURCE.to_string(), settled.0)]);
+    };
+    // The pre-fluidised bed, from the settled one.
+    let key = crate::prepare::prepared_key(scene, p);
+    let (bytes, report) = cached_or_build(&format!("{key}.prepared.dat"), || {
+        let settled_bed = crate::dem::bed::parse_bed(&settled.0, "settled bed")
+            .map_err(|e| unit(e.to_string()))?;
+        eprintln!(
+            "hotbed: preparing `{}`: fluidising the settled bed at the background flow (nozzles closed)",
+            scene.name
+        );
+        let (bed, report) = crate::prepare::prepare(scene, p, &settled_bed).map_err(unit)?;
+        eprintln!(
+            "hotbed: prepared in {:.3} s of bed time ({:.0} s wall): bed height {:.4} m, pressure drop {:.0} Pa (weight {:.0} Pa)",
+            report.time_s, report.wall_seconds, report.bed_height_m, report.pressure_drop_pa, report.weight_pa
+        );
+        let json = serde_json::to_vec_pretty(&report).unwrap_or_default();
+        Ok((bed, Some(json)))
+    })?;
+    let mut res = vec![(crate::dem::BED_RESOURCE.to_string(), bytes)];
+    if let Some(r) = report {
+        res.push((crate::prepare::REPORT_RESOURCE.to_string(), r));
     }
-    let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
+    Ok(res)
+}
+
+/// A bed from the cache (`name` under [`bed_cache_dir`], checked against its hash sidecar),
+/// or built by `build` and stored there; with an optional JSON report stored beside it.
+fn cached_or_build(
+    name: &str,
+    build: impl FnOnce() -> Result<(crate::dem::particles::Particles, Option<Vec<u8>>), ExportError>,
+) -> Result<(Vec<u8>, Option<Vec<u8>>), ExportError> {
+    let dir = bed_cache_dir();
+    let file = dir.join(name);
+    let sum = dir.join(format!("{name}.fnv64"));
+    let json = dir.join(format!("{name}.json"));
+    if let Some(bytes) = cached_bed(&file, &sum) {
+        return Ok((bytes, std::fs::read(&json).ok()));
+    }
+    let (bed, report) = build()?;
+    let unit = |why: String| ExportError::Unit {
+        unit: "hotbed_dem".into(),
+        why,
+    };
     std::fs::create_dir_all(&dir)
         .map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
-    // Write then rename (the checksum first), so a concurrent reader never sees half a bed.
-    let tmp = dir.join(format!("{key}.dat.{}.tmp", std::process::id()));
+    // Write then rename (the report and checksum first), so a concurrent reader never sees
+    // half a bed.
+    let pid = std::process::id();
+    let tmp = dir.join(format!("{name}.{pid}.tmp"));
     crate::dem::bed::save_bed(&tmp, &bed).map_err(|e| unit(e.to_string()))?;
     let bytes =
         std::fs::read(&tmp).map_err(|e| ExportError::Io(format!("{}: {e}", tmp.display())))?;
     let io = |f: &Path, e: std::io::Error| ExportError::Io(format!("{}: {e}", f.display()));
-    let sum_tmp = dir.join(format!("{key}.fnv64.{}.tmp", std::process::id()));
+    if let Some(r) = &report {
+        let jt = dir.join(format!("{name}.json.{pid}.tmp"));
+        std::fs::write(&jt, r).map_err(|e| io(&jt, e))?;
+        std::fs::rename(&jt, &json).map_err(|e| io(&json, e))?;
+    }
+    let sum_tmp = dir.join(format!("{name}.fnv64.{pid}.tmp"));
     std::fs::write(
         &sum_tmp,
         format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&bytes)),
@@ -225,5 +273,17 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
     .map_err(|e| io(&sum_tmp, e))?;
     std::fs::rename(&sum_tmp, &sum).map_err(|e| io(&sum, e))?;
     std::fs::rename(&tmp, &file).map_err(|e| io(&file, e))?;
-    Ok(vec![(crate::dem::BED_RESOURCE.to_string(), bytes)])
+    Ok((bytes, report))
+}
+
+/// The preparation report of `scene`'s pre-fluidised bed, if it has been prepared (read from
+/// the bed cache; see [`crate::prepare`]).
+pub fn preparation_report(scene: &Scene) -> Option<crate::prepare::PrepReport> {
+    let p = scene.preparation.as_ref().filter(|p| p.fluidize)?;
+    let name = format!(
+        "{}.prepared.dat.json",
+        crate::prepare::prepared_key(scene, p)
+    );
+    let bytes = std::fs::read(bed_cache_dir().join(name)).ok()?;
+    serde_json::from_slice(&bytes).ok()
 }

@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod bench;
+pub mod campaign;
 pub mod cosim;
 pub mod dem;
 pub mod export;
@@ -16,6 +17,7 @@ pub mod grid;
 pub mod interrupt;
 pub mod master;
 pub mod plot;
+pub mod prepare;
 pub mod presets;
 pub mod report;
 pub mod run;

@@ -63,6 +63,37 @@ enum Command {
         #[arg(long)]
         scheme: Option<String>,
     },
+    /// Run many scenes one after another, resumable: `table4` (the seed's Table 4 matrix of
+    /// Scene B presets) or `scenes --scenes a.toml,b.toml`. Started again, it skips finished runs
+    /// and resumes a stopped one from its newest checkpoint.
+    Campaign {
+        /// `table4` or `scenes`.
+        what: String,
+        /// Particle sizes [mm] (table4).
+        #[arg(long, value_delimiter = ',', default_value = "3,2,1")]
+        sizes: Vec<u32>,
+        /// Nozzle mass fluxes [kg/(m2 s)] (table4).
+        #[arg(long, value_delimiter = ',', default_value = "17.55,11.7")]
+        fluxes: Vec<f64>,
+        /// Injection temperatures [K] (table4).
+        #[arg(long, value_delimiter = ',', default_value = "900,700,500,300")]
+        temperatures: Vec<u32>,
+        /// Scene files (scenes).
+        #[arg(long, value_delimiter = ',')]
+        scenes: Vec<PathBuf>,
+        /// Campaign folder: one subfolder per run.
+        #[arg(long, default_value = "out/campaign")]
+        out: PathBuf,
+        /// End time of every run [s] (overrides the scenes).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Couple the Rust units directly, without the FMI boundary.
+        #[arg(long)]
+        in_process: bool,
+        /// Wall time between checkpoints [s].
+        #[arg(long)]
+        checkpoint_interval: Option<f64>,
+    },
     /// Print a preset scene as TOML (a starting point for your own).
     Scene { name: String },
     /// Benchmarks (they print figures; nothing is asserted).
@@ -190,6 +221,45 @@ fn main() -> ExitCode {
             scheme,
         } => hotbed::cosim::run(&system, &out, scheme.as_deref())
             .map(|p| println!("wrote {}", p.display())),
+        Command::Campaign {
+            what,
+            sizes,
+            fluxes,
+            temperatures,
+            scenes,
+            out,
+            t_end,
+            in_process,
+            checkpoint_interval,
+        } => (|| {
+            let runs = match what.as_str() {
+                "table4" => hotbed::campaign::table4(&sizes, &fluxes, &temperatures)?,
+                "scenes" if !scenes.is_empty() => hotbed::campaign::from_files(&scenes)?,
+                "scenes" => return Err("campaign scenes: give --scenes a.toml,b.toml".into()),
+                other => {
+                    return Err(format!(
+                        "campaign `{other}`: use `table4` or `scenes --scenes a.toml,b.toml`"
+                    ))
+                }
+            };
+            let opts = hotbed::campaign::CampaignOptions {
+                out,
+                t_end,
+                in_process,
+                checkpoint_interval,
+                quiet: false,
+            };
+            let states = hotbed::campaign::run(&runs, &opts).map_err(|e| {
+                if let hotbed::run::RunError::Interrupted { signal, .. } = &e {
+                    exit_code = 128 + *signal as u8;
+                }
+                e.to_string()
+            })?;
+            for s in states {
+                println!("{:32} {}", s.name, s.state);
+            }
+            Ok(())
+        })(),
         Command::Scene { name } => hotbed::presets::load(&name)
             .map(|s| print!("{}", s.to_toml()))
             .map_err(|e| e.to_string()),

@@ -99,6 +99,8 @@ k_t = {k_t}
 bed = {{ kind = "fill", height = 0.3, seed = 1 }}
 [coupling]
 scheme = "gauss_seidel_dem_first"
+[preparation]
+fluidize = true
 [output]
 dir = "out/scene_b_d{d_mm}_t{t_inj}"
 vtk_interval = 0.05

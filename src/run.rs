@@ -852,6 +852,21 @@ pub fn write_outputs(
         "write_failures": rec.write_failures,
         "cpu_seconds": rec.cpu_seconds,
     });
+    if let Some(r) = crate::export::preparation_report(scene) {
+        summary["preparation"] = serde_json::json!({
+            "criterion": r.criterion,
+            "time_s": r.time_s,
+            "wall_seconds": r.wall_seconds,
+            "bed_height_m": r.bed_height_m,
+            "bed_porosity": r.bed_porosity,
+            "pressure_drop_pa": r.pressure_drop_pa,
+            "bed_weight_pa": r.weight_pa,
+            "pressure_drop_over_weight": r.pressure_drop_pa / r.weight_pa,
+            "ergun_pa": r.ergun_pa,
+            "u_bg_m_s": r.u_bg,
+            "u_mf_wen_yu_m_s": r.u_mf_wen_yu,
+        });
+    }
     let f = out.join("summary.json");
     if let Err(e) = std::fs::write(
         &f,

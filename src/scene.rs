@@ -44,6 +44,10 @@ pub struct Scene {
     pub coupling: Coupling,
     #[serde(default)]
     pub output: Output,
+    /// Pre-fluidised start (seed Section 5): fluidise the settled bed at the background flow
+    /// before t = 0 (see [`crate::prepare`]). Absent: the run starts from the settled bed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub preparation: Option<crate::prepare::Preparation>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -647,6 +651,7 @@ impl Check<'_> {
         let particles = self.particles(s)?;
         self.coupling(s)?;
         self.output(s)?;
+        self.preparation(s)?;
         self.memory(s, cells, particles)
     }
 
@@ -1028,6 +1033,45 @@ impl Check<'_> {
         self.non_negative("output.checkpoint_interval", o.checkpoint_interval)?;
         for (n, t) in o.snapshot_times.iter().enumerate() {
             self.non_negative(&format!("output.snapshot_times[{n}]"), *t)?;
+        }
+        Ok(())
+    }
+
+    fn preparation(&self, s: &Scene) -> R {
+        let Some(p) = &s.preparation else {
+            return Ok(());
+        };
+        self.positive("preparation.max_time", p.max_time)?;
+        self.non_negative("preparation.min_time", p.min_time)?;
+        self.positive("preparation.window", p.window)?;
+        self.positive("preparation.sample", p.sample)?;
+        self.in_range(
+            "preparation.tolerance",
+            p.tolerance,
+            0.0,
+            1.0,
+            "a relative tolerance lies in (0, 1]",
+        )?;
+        if p.fluidize && !matches!(s.particles.bed, Bed::Fill { .. }) {
+            self.bad(
+                "preparation.fluidize",
+                "true",
+                "only a `fill` bed is prepared (a lattice or a bed file is used as it is)",
+            )?;
+        }
+        if p.min_time > p.max_time || p.window > p.max_time {
+            self.bad(
+                "preparation.max_time",
+                num(p.max_time),
+                "must be at least preparation.min_time and preparation.window",
+            )?;
+        }
+        if p.max_time > s.time.dt_fluid * MAX_MACRO_STEPS {
+            self.bad(
+                "preparation.max_time",
+                num(p.max_time),
+                "more fluid steps than a run may take",
+            )?;
         }
         Ok(())
     }

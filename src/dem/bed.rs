@@ -276,13 +276,23 @@ pub fn save_bed(path: &Path, p: &Particles) -> Result<(), DemError> {
 /// Read a bed file written by [`save_bed`].
 pub fn load_bed(path: &Path) -> Result<Particles, DemError> {
     let file = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| DemError::File {
+        file: file.clone(),
+        why: e.to_string(),
+    })?;
+    parse_bed(&bytes, &file)
+}
+
+/// Read a bed file's bytes; `file` names it in errors.
+pub fn parse_bed(bytes: &[u8], file: &str) -> Result<Particles, DemError> {
+    let file = file.to_string();
     let bad = |line: usize, why: String| DemError::File {
         file: file.clone(),
         why: format!("line {line}: {why}"),
     };
-    let text = std::fs::read_to_string(path).map_err(|e| DemError::File {
+    let text = std::str::from_utf8(bytes).map_err(|e| DemError::File {
         file: file.clone(),
-        why: e.to_string(),
+        why: format!("not UTF-8 text: {e}"),
     })?;
     let mut lines = text.lines().enumerate();
     match lines.next() {
