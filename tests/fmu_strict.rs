@@ -209,3 +209,88 @@ fn dem_refuses_a_step_whose_heat_rates_would_overshoot() {
         "particle temperatures {lo} .. {hi} K"
     );
 }
+
+/// A closed box for the gas unit (no flux through any wall): its enthalpy changes only by the
+/// interphase heat.
+const CLOSED: &str = r#"
+name = "closed-box"
+[time]
+t_end = 1
+dt_fluid = 1e-3
+dem_substeps = 10
+[domain]
+lx = 0.04
+ly = 0.01
+lz = 0.08
+cells = [4, 2, 8]
+[gas]
+model = "ideal_gas"
+viscosity = 1.8e-5
+conductivity = 0.026
+cp = 1010
+temperature = 300
+tolerance = 1e-12
+[gas.boundaries]
+x_min = { kind = "no_slip" }
+x_max = { kind = "no_slip" }
+y_min = { kind = "no_slip" }
+y_max = { kind = "no_slip" }
+z_min = { kind = "no_slip" }
+z_max = { kind = "no_slip" }
+[particles]
+diameter = 0.002
+density = 2500
+cp = 840
+temperature = 300
+e_n = 0.9
+beta_0 = 0.33
+k_n = 1000
+[particles.bed]
+kind = "fill"
+height = 0.02
+"#;
+
+/// The gas side of the exchange for any communication step: over a step of 4 fluid steps the
+/// gas unit's enthalpy rises by exactly h V sum(heat_source - heat_coeff T^{n+1}), T^{n+1} the
+/// T_gas it then reports (what the DEM is sent), as the particles' side assumes.
+#[test]
+fn gas_takes_the_interphase_heat_of_the_whole_step_with_the_temperature_it_reports() {
+    let log = Log::silent();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.toml"), CLOSED).unwrap();
+    let mut g = GasUnit::instantiate(Some(dir.path()), &log).unwrap();
+    g.enter_initialization(&log).unwrap();
+    g.exit_initialization(&log).unwrap();
+    let cells = 64;
+    let vc = 0.01 * 0.005 * 0.01;
+    let find = |g: &GasUnit, n: &str| g.variables().find(n).unwrap();
+    let hc: Vec<f64> = (0..cells)
+        .map(|c| if c % 3 == 0 { 4e4 } else { 0.0 })
+        .collect();
+    let hs: Vec<f64> = (0..cells)
+        .map(|c| hc[c] * 400.0 + 1e5 * (c % 5) as f64)
+        .collect();
+    g.set_real(find(&g, "heat_coeff"), 0, &hc).unwrap();
+    g.set_real(find(&g, "heat_source"), 0, &hs).unwrap();
+    let enthalpy = |g: &GasUnit| {
+        let mut v = [0.0];
+        g.get_real(find(g, "gas_enthalpy"), 0, &mut v).unwrap();
+        v[0]
+    };
+    let mut t = 0.0;
+    for h in [1e-3, 4e-3] {
+        let h0 = enthalpy(&g);
+        g.do_step(t, h, &log).unwrap();
+        t += h;
+        let mut tg = vec![0.0; cells];
+        g.get_real(find(&g, "T_gas"), 0, &mut tg).unwrap();
+        let q: f64 = (0..cells).map(|c| h * vc * (hs[c] - hc[c] * tg[c])).sum();
+        let rise = enthalpy(&g) - h0;
+        println!("h = {h}: enthalpy rise {rise:.9e} J, exchanged {q:.9e} J");
+        assert!(q.abs() > 1e-3, "{q}");
+        assert!(
+            (rise - q).abs() <= 1e-7 * q.abs(),
+            "h = {h}: enthalpy rise {rise} J vs exchanged heat {q} J"
+        );
+    }
+}
