@@ -294,3 +294,25 @@ fn gas_takes_the_interphase_heat_of_the_whole_step_with_the_temperature_it_repor
         );
     }
 }
+
+/// The in-process path applies the same fmi2DoStep checks as the FMI shell (FMI 2.0 §4.2.3:
+/// stopTime; the internal-step limit), so both paths refuse the same steps.
+#[test]
+fn fmi2_4_2_3_in_process_path_checks_steps_like_the_shell() {
+    use hotbed::master::inprocess::InProcess;
+    let dir = tempfile::tempdir().unwrap();
+    let res = resources(0, dir.path());
+    let mut g = InProcess::<GasUnit>::new("gas", &res).unwrap();
+    g.setup(0.0, Some(2.0 * H)).unwrap();
+    g.enter_init().unwrap();
+    g.exit_init().unwrap();
+    let e = g.do_step(0.0, 3.0 * H).unwrap_err().to_string();
+    assert!(e.contains("past the stopTime"), "{e}");
+    let mut g = InProcess::<GasUnit>::new("gas", &res).unwrap();
+    g.setup(0.0, None).unwrap();
+    g.enter_init().unwrap();
+    g.exit_init().unwrap();
+    let e = g.do_step(0.0, 1e300).unwrap_err().to_string();
+    assert!(e.contains("internal steps"), "{e}");
+    g.do_step(0.0, H).unwrap();
+}

@@ -18,6 +18,8 @@ pub struct InProcess<U: Unit> {
     map: VrMap,
     log: Log,
     states: Vec<Option<U::State>>,
+    /// The stopTime of `setup`, checked by `do_step` as the FMI shell does.
+    stop: Option<f64>,
 }
 
 impl<U: Unit> InProcess<U> {
@@ -47,6 +49,7 @@ impl<U: Unit> InProcess<U> {
             map,
             log,
             states: Vec::new(),
+            stop: None,
         })
     }
 
@@ -92,6 +95,7 @@ impl<U: Unit> CoSimUnit for InProcess<U> {
         &self.md
     }
     fn setup(&mut self, start: f64, stop: Option<f64>) -> Result<(), FmuError> {
+        self.stop = stop;
         self.unit
             .setup_experiment(start, stop)
             .map_err(|m| err(&self.name, "setup_experiment", m))
@@ -198,6 +202,30 @@ impl<U: Unit> CoSimUnit for InProcess<U> {
             .collect()
     }
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmuError> {
+        // The checks of the FMI shell's fmi2DoStep that protect the unit (same messages).
+        if let Some(stop) = self.stop {
+            if t + h > stop + fmi2_shell::glue::time_tolerance(stop) {
+                return Err(err(
+                    &self.name,
+                    "do_step",
+                    format!("the step {t:e} + {h:e} s ends past the stopTime {stop:e} s"),
+                ));
+            }
+        }
+        if let Some(dt) = self.unit.internal_step() {
+            let n = h / dt;
+            if n.is_nan() || n > fmi2_shell::glue::MAX_INTERNAL_STEPS as f64 {
+                return Err(err(
+                    &self.name,
+                    "do_step",
+                    format!(
+                        "communicationStepSize {h:e} s needs {n:.3e} internal steps of {dt:e} s, \
+                         more than the limit {}",
+                        fmi2_shell::glue::MAX_INTERNAL_STEPS
+                    ),
+                ));
+            }
+        }
         self.unit
             .do_step(t, h, &self.log)
             .map_err(|m| err(&self.name, "do_step", m))
