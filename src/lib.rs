@@ -24,3 +24,4 @@ pub mod run;
 pub mod checkpoint;
 pub mod scene;
 pub mod units;
+pub mod validate;

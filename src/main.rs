@@ -94,6 +94,14 @@ enum Command {
         #[arg(long)]
         checkpoint_interval: Option<f64>,
     },
+    /// The seed's Section 5 post-processing over a `campaign table4` folder: Table 3 and 4,
+    /// Figs. 8-10 beside the seed's values (CSV, PNG and results.md).
+    Validate {
+        #[arg(default_value = "out/campaign")]
+        campaign: PathBuf,
+        #[arg(long, default_value = "validation")]
+        out: PathBuf,
+    },
     /// Print a preset scene as TOML (a starting point for your own).
     Scene { name: String },
     /// Benchmarks (they print figures; nothing is asserted).
@@ -260,6 +268,9 @@ fn main() -> ExitCode {
             }
             Ok(())
         })(),
+        Command::Validate { campaign, out } => {
+            hotbed::validate::report(&campaign, &out).map(|p| println!("wrote {}", p.display()))
+        }
         Command::Scene { name } => hotbed::presets::load(&name)
             .map(|s| print!("{}", s.to_toml()))
             .map_err(|e| e.to_string()),

@@ -1,0 +1,495 @@
+//! `hotbed validate CAMPAIGN`: the seed's Section 5 post-processing over the runs of a
+//! `hotbed campaign table4` folder: the lumped decay fit over all injection temperatures of one
+//! (size, flux) with its uncertainty (Table 4, Fig. 10), u0/U_b per size (Table 3), bubble
+//! diameter (Fig. 8) and bubble gas temperature (Fig. 9) against time, each beside the seed's
+//! values. Writes CSV and PNG files and `results.md` into the output folder.
+
+use crate::analysis::davidson;
+use crate::analysis::fit::{fit_decay, DecayMethod, DecaySeries};
+use crate::plot::{line_plot_png, Series};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Seed Table 4: (d mm, flux) -> (A_b h_b / (rho V_b Cp) \[1/s\], its ± \[%\], h_b,sim, h_b,DH
+/// \[W/(m2 K)\]). The seed has no 3 mm row at 11.7 kg/(m2 s).
+pub const SEED_TABLE4: [(u32, f64, f64, f64, f64, f64); 5] = [
+    (1, 17.55, 6.19, 3.4, 1.6e3, 1.6e3),
+    (2, 17.55, 10.51, 2.5, 2.3e3, 3.0e3),
+    (3, 17.55, 41.18, 6.8, 7.3e3, 3.8e3),
+    (1, 11.7, 8.69, 5.4, 1.6e3, 1.6e3),
+    (2, 11.7, 24.17, 15.9, 3.9e3, 3.1e3),
+];
+/// Seed Table 3: d mm -> (u0, U_b, u0/U_b).
+pub const SEED_TABLE3: [(u32, f64, f64, f64); 3] =
+    [(1, 1.16, 0.8, 1.45), (2, 2.2, 0.5, 4.4), (3, 2.8, 0.4, 7.0)];
+/// Start of the decay fit \[s\] (seed: t0 = 0.2 s).
+pub const T0: f64 = 0.2;
+/// Smallest T_b(t0) - T_bg for a run to enter the decay fit \[K\].
+pub const MIN_CONTRAST_K: f64 = 5.0;
+/// Emulsion porosity for u0 = u_bg / eps_mf (seed: 0.5).
+pub const EPS_MF: f64 = 0.5;
+
+/// One run of the campaign, as read back.
+#[derive(Clone, Debug)]
+pub struct RunData {
+    pub name: String,
+    pub d_mm: u32,
+    pub t_inj: u32,
+    pub flux: f64,
+    pub finished: bool,
+    pub scene: crate::scene::Scene,
+    /// (t, found, diameter, z, T_mean) per series row.
+    pub rows: Vec<[f64; 5]>,
+    pub rise_velocity: Option<f64>,
+}
+
+/// Parse `scene_b_d2_t700_f17.55`.
+pub fn parse_name(name: &str) -> Option<(u32, u32, f64)> {
+    let rest = name.strip_prefix("scene_b_d")?;
+    let (d, rest) = rest.split_once("_t")?;
+    let (t, f) = rest.split_once("_f")?;
+    Some((d.parse().ok()?, t.parse().ok()?, f.parse().ok()?))
+}
+
+/// Read every run folder of `campaign` whose name is a Scene B preset and that has a series.
+pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
+    let mut runs = Vec::new();
+    let rd = std::fs::read_dir(campaign).map_err(|e| format!("{}: {e}", campaign.display()))?;
+    let mut dirs: Vec<PathBuf> = rd
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.is_dir())
+        .collect();
+    dirs.sort();
+    for dir in dirs {
+        let name = dir
+            .file_name()
+            .unwrap_or_default()
+            .to_string_lossy()
+            .to_string();
+        let Some((d, t, f)) = parse_name(&name) else {
+            continue;
+        };
+        let series = dir.join("series.csv");
+        let Ok(text) = std::fs::read_to_string(&series) else {
+            continue;
+        };
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+        let col = |c: &str| {
+            header
+                .iter()
+                .position(|h| *h == c)
+                .ok_or_else(|| format!("{}: no column `{c}`", series.display()))
+        };
+        let idx = [
+            0,
+            col("bubble.found")?,
+            col("bubble.diameter")?,
+            col("bubble.z")?,
+            col("bubble.T_mean")?,
+        ];
+        let mut rows = Vec::new();
+        for l in lines {
+            let v: Vec<f64> = l
+                .split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect();
+            if v.len() == header.len() {
+                rows.push(idx.map(|i| v[i]));
+            }
+        }
+        let summary: serde_json::Value = std::fs::read_to_string(dir.join("summary.json"))
+            .ok()
+            .and_then(|s| serde_json::from_str(&s).ok())
+            .unwrap_or_default();
+        runs.push(RunData {
+            name,
+            d_mm: d,
+            t_inj: t,
+            flux: f,
+            finished: crate::campaign::finished(&dir).is_some(),
+            scene: crate::presets::scene_b(d, t, f)?,
+            rows,
+            rise_velocity: summary["bubble"]["rise_velocity_m_s"].as_f64(),
+        });
+    }
+    Ok(runs)
+}
+
+fn u_bg(scene: &crate::scene::Scene) -> f64 {
+    match &scene.gas.boundaries.z_min {
+        crate::scene::Boundary::Inflow { velocity, .. } => velocity[2],
+        _ => f64::NAN,
+    }
+}
+
+fn gas_density(scene: &crate::scene::Scene, t: f64) -> f64 {
+    scene.gas.pressure * scene.gas.molar_mass / (8.314462618 * t)
+}
+
+/// The decay series of one run: from the last sample with a bubble at or before T0 on.
+fn decay_series(r: &RunData) -> Option<DecaySeries> {
+    let found: Vec<&[f64; 5]> = r
+        .rows
+        .iter()
+        .filter(|x| x[1] > 0.5 && x[4].is_finite())
+        .collect();
+    let first = found.iter().rposition(|x| x[0] <= T0)?;
+    let pts = &found[first..];
+    // An isothermal (300 K) injection has no contrast to decay: it carries no rate.
+    if (pts[0][4] - 300.0).abs() < MIN_CONTRAST_K {
+        return None;
+    }
+    (pts.len() >= 3).then(|| DecaySeries {
+        t: pts.iter().map(|x| x[0]).collect(),
+        t_bubble: pts.iter().map(|x| x[4]).collect(),
+        t_background: 300.0,
+    })
+}
+
+/// Mean and standard deviation of the bubble diameter from T0 on (the plateau of Fig. 8).
+fn plateau_diameter(r: &RunData) -> Option<(f64, f64)> {
+    let d: Vec<f64> = r
+        .rows
+        .iter()
+        .filter(|x| x[0] >= T0 && x[1] > 0.5 && x[2].is_finite())
+        .map(|x| x[2])
+        .collect();
+    if d.is_empty() {
+        return None;
+    }
+    let m = d.iter().sum::<f64>() / d.len() as f64;
+    let s = (d.iter().map(|x| (x - m).powi(2)).sum::<f64>() / d.len() as f64).sqrt();
+    Some((m, s))
+}
+
+/// Write the report for the runs of `campaign` into `out`; returns the path of results.md.
+pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
+    let runs = read_runs(campaign)?;
+    if runs.is_empty() {
+        return Err(format!(
+            "{}: no Scene B run folders with a series.csv (run `hotbed campaign table4` first)",
+            campaign.display()
+        ));
+    }
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let io = |f: &Path, e: std::io::Error| format!("{}: {e}", f.display());
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# hotbed against the seed, Section 5 (generated by `hotbed validate {}`)\n",
+        campaign.display()
+    );
+    // Runs.
+    let mut csv = String::from("run,finished,t_last_s,plateau_diameter_m,plateau_diameter_sd_m,rise_velocity_m_s,decay_rate_single_1_s\n");
+    let _ = writeln!(md, "## Runs\n\n| run | finished | last t (s) | plateau d_b (m) | U_b (m/s) | own decay rate (1/s) |\n|---|---|---|---|---|---|");
+    for r in &runs {
+        let t_last = r.rows.last().map(|x| x[0]).unwrap_or(0.0);
+        let (db, dbs) = plateau_diameter(r).unwrap_or((f64::NAN, f64::NAN));
+        let k1 = decay_series(r)
+            .and_then(|s| fit_decay(&[s], T0, DecayMethod::LogLinear).ok())
+            .map(|f| f.k)
+            .unwrap_or(f64::NAN);
+        let ub = r.rise_velocity.unwrap_or(f64::NAN);
+        let _ = writeln!(
+            csv,
+            "{},{},{t_last},{db},{dbs},{ub},{k1}",
+            r.name, r.finished
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {t_last:.3} | {db:.4} ± {dbs:.4} | {ub:.3} | {k1:.2} |",
+            r.name,
+            if r.finished { "yes" } else { "no (partial)" }
+        );
+    }
+    let f = out.join("runs.csv");
+    std::fs::write(&f, csv).map_err(|e| io(&f, e))?;
+    // Table 4 and Fig. 10: one lumped fit per (size, flux), finished runs only.
+    let mut groups: BTreeMap<(u32, String), Vec<&RunData>> = BTreeMap::new();
+    for r in runs.iter().filter(|r| r.finished) {
+        groups
+            .entry((r.d_mm, format!("{}", r.flux)))
+            .or_default()
+            .push(r);
+    }
+    let mut t4 = String::from("d_mm,flux,temperatures,decay_rate_1_s,decay_rate_se_pct,seed_decay_rate_1_s,seed_se_pct,difference_in_combined_sigma,d_b_m,h_b_eq26_W_m2K,h_b_eq26_se_W_m2K,h_b_seed_W_m2K,h_from_seed_rate_and_our_d_b_W_m2K,h_dh_eq27_W_m2K,h_dh_seed_W_m2K\n");
+    let _ = writeln!(
+        md,
+        "\n## Table 4: lumped decay rate A_b h_b / (rho V_b Cp) and h_b\n"
+    );
+    let _ = writeln!(md, "| d (mm) | flux (kg/m2 s) | temperatures (K) | hotbed rate (1/s) | seed rate (1/s) | within seed ±? | d_b (m) | h_b Eq. 26 (W/m2 K) | seed h_b | h from seed rate, our d_b | h_DH Eq. 27 (2/pi) | seed h_DH |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
+    for ((d, flux), rs) in &groups {
+        let with: Vec<(&RunData, DecaySeries)> = rs
+            .iter()
+            .filter_map(|r| decay_series(r).map(|s| (*r, s)))
+            .collect();
+        let series: Vec<DecaySeries> = with.iter().map(|x| x.1.clone()).collect();
+        let temps: Vec<String> = with.iter().map(|x| x.0.t_inj.to_string()).collect();
+        let Ok(fit) = fit_decay(&series, T0, DecayMethod::LogLinear) else {
+            continue;
+        };
+        let dbs: Vec<f64> = rs
+            .iter()
+            .filter_map(|r| plateau_diameter(r).map(|x| x.0))
+            .collect();
+        let db = dbs.iter().sum::<f64>() / dbs.len().max(1) as f64;
+        let db_se =
+            (dbs.iter().map(|x| (x - db).powi(2)).sum::<f64>() / dbs.len().max(1) as f64).sqrt();
+        let scene = &rs[0].scene;
+        let t_mean = {
+            let all: Vec<f64> = series
+                .iter()
+                .flat_map(|s| s.t_bubble.iter().copied())
+                .collect();
+            all.iter().sum::<f64>() / all.len().max(1) as f64
+        };
+        let rho = gas_density(scene, t_mean);
+        let cp = scene.gas.cp;
+        let (h, h_se) = crate::analysis::fit::bubble_h(&fit, rho, cp, db, db_se)
+            .unwrap_or((f64::NAN, f64::NAN));
+        let dh = davidson::davidson_harrison(
+            u_bg(scene),
+            rho,
+            cp,
+            scene.gas.conductivity,
+            db,
+            davidson::G,
+        )
+        .map(|x| x.total())
+        .unwrap_or(f64::NAN);
+        let flux_v: f64 = flux.parse().unwrap_or(f64::NAN);
+        let seed = SEED_TABLE4
+            .iter()
+            .find(|s| s.0 == *d && (s.1 - flux_v).abs() < 1e-9);
+        let (sk, sp, sh, sdh) =
+            seed.map(|s| (s.2, s.3, s.4, s.5))
+                .unwrap_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN));
+        let sigma = ((fit.k_se).powi(2) + (sk * sp / 100.0).powi(2)).sqrt();
+        let diff = (fit.k - sk) / sigma;
+        let h_seed_k = sk * rho * cp * db / 4.0;
+        let _ = writeln!(
+            t4,
+            "{d},{flux},{},{},{},{sk},{sp},{diff},{db},{h},{h_se},{sh},{h_seed_k},{dh},{sdh}",
+            temps.join(" "),
+            fit.k,
+            100.0 * fit.rel_se()
+        );
+        let within = if seed.is_none() {
+            "no seed value".to_string()
+        } else if (fit.k - sk).abs() <= sk * sp / 100.0 {
+            "yes".to_string()
+        } else {
+            format!("no ({diff:+.1} sigma)")
+        };
+        let _ = writeln!(
+            md,
+            "| {d} | {flux} | {} | {:.2} ± {:.1} % | {sk} ± {sp} % | {within} | {db:.4} | {h:.0} ± {h_se:.0} | {sh:.1e} | {h_seed_k:.0} | {dh:.0} | {sdh:.1e} |",
+            temps.join(", "),
+            fit.k,
+            100.0 * fit.rel_se()
+        );
+        // Fig. 10: the lumped dimensionless decay with the fit.
+        let mut plot = Vec::new();
+        for (r, s) in &with {
+            if let Ok(p) = s.normalised(T0) {
+                plot.push(Series::points(&format!("{} K", r.t_inj), p));
+            }
+        }
+        let tau_max = plot
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.0))
+            .fold(0.0, f64::max);
+        plot.push(Series::line(
+            &format!("exp(-{:.2} tau)", fit.k),
+            (0..=50)
+                .map(|i| {
+                    let tau = tau_max * i as f64 / 50.0;
+                    (tau, (-fit.k * tau).exp())
+                })
+                .collect(),
+        ));
+        let f = out.join(format!("fig10_decay_d{d}_f{flux}.png"));
+        line_plot_png(
+            &f,
+            &plot,
+            "t - t0 (s)",
+            "(T_b - T_bg) / (T_b(t0) - T_bg)",
+            &format!("Fig. 10: {d} mm, {flux} kg/(m2 s)"),
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    let f = out.join("table4.csv");
+    std::fs::write(&f, t4).map_err(|e| io(&f, e))?;
+    // Table 3: u0 / U_b per size.
+    let mut t3 = String::from(
+        "d_mm,runs,u0_m_s,u_b_m_s,u_b_sd_m_s,u0_over_ub,seed_u0,seed_ub,seed_u0_over_ub\n",
+    );
+    let _ = writeln!(md, "\n## Table 3: u0 / U_b (u0 = u_bg / {EPS_MF})\n\n| d (mm) | runs | u0 (m/s) | U_b (m/s) | u0/U_b | seed u0 | seed U_b | seed u0/U_b |\n|---|---|---|---|---|---|---|---|");
+    for (d, s_u0, s_ub, s_ratio) in SEED_TABLE3 {
+        let ubs: Vec<f64> = runs
+            .iter()
+            .filter(|r| r.d_mm == d && r.finished)
+            .filter_map(|r| r.rise_velocity)
+            .collect();
+        if ubs.is_empty() {
+            continue;
+        }
+        let ub = ubs.iter().sum::<f64>() / ubs.len() as f64;
+        let sd = (ubs.iter().map(|x| (x - ub).powi(2)).sum::<f64>() / ubs.len() as f64).sqrt();
+        let scene = &runs
+            .iter()
+            .find(|r| r.d_mm == d)
+            .map(|r| r.scene.clone())
+            .unwrap_or_else(|| crate::presets::scene_b(d, 300, 17.55).expect("preset"));
+        let u0 = u_bg(scene) / EPS_MF;
+        let _ = writeln!(
+            t3,
+            "{d},{},{u0},{ub},{sd},{},{s_u0},{s_ub},{s_ratio}",
+            ubs.len(),
+            u0 / ub
+        );
+        let _ = writeln!(
+            md,
+            "| {d} | {} | {u0:.2} | {ub:.3} ± {sd:.3} | {:.2} | {s_u0} | {s_ub} | {s_ratio} |",
+            ubs.len(),
+            u0 / ub
+        );
+    }
+    let f = out.join("table3.csv");
+    std::fs::write(&f, t3).map_err(|e| io(&f, e))?;
+    // Fig. 8 per (size, flux) and Fig. 9 per flux, with their data.
+    let mut fig_csv = String::from("run,t_s,bubble_found,diameter_m,z_m,T_mean_K\n");
+    for r in &runs {
+        for x in &r.rows {
+            let _ = writeln!(
+                fig_csv,
+                "{},{},{},{},{},{}",
+                r.name, x[0], x[1], x[2], x[3], x[4]
+            );
+        }
+    }
+    let f = out.join("bubble_series.csv");
+    std::fs::write(&f, fig_csv).map_err(|e| io(&f, e))?;
+    let mut by_size_flux: BTreeMap<(u32, String), Vec<&RunData>> = BTreeMap::new();
+    let mut by_flux: BTreeMap<String, Vec<&RunData>> = BTreeMap::new();
+    for r in &runs {
+        by_size_flux
+            .entry((r.d_mm, format!("{}", r.flux)))
+            .or_default()
+            .push(r);
+        by_flux.entry(format!("{}", r.flux)).or_default().push(r);
+    }
+    for ((d, flux), rs) in &by_size_flux {
+        let s: Vec<Series> = rs
+            .iter()
+            .map(|r| {
+                Series::line(
+                    &format!("{} K", r.t_inj),
+                    r.rows
+                        .iter()
+                        .filter(|x| x[1] > 0.5)
+                        .map(|x| (x[0], x[2]))
+                        .collect(),
+                )
+            })
+            .collect();
+        let f = out.join(format!("fig8_diameter_d{d}_f{flux}.png"));
+        if let Err(e) = line_plot_png(
+            &f,
+            &s,
+            "t (s)",
+            "bubble equivalent diameter (m)",
+            &format!("Fig. 8: {d} mm, {flux} kg/(m2 s)"),
+        ) {
+            eprintln!("validate: {e}");
+        }
+    }
+    for (flux, rs) in &by_flux {
+        let s: Vec<Series> = rs
+            .iter()
+            .map(|r| {
+                Series::line(
+                    &format!("{} mm {} K", r.d_mm, r.t_inj),
+                    r.rows
+                        .iter()
+                        .filter(|x| x[1] > 0.5)
+                        .map(|x| (x[0], x[4]))
+                        .collect(),
+                )
+            })
+            .collect();
+        let f = out.join(format!("fig9_temperature_f{flux}.png"));
+        if let Err(e) = line_plot_png(
+            &f,
+            &s,
+            "t (s)",
+            "bubble mean gas temperature (K)",
+            &format!("Fig. 9: {flux} kg/(m2 s)"),
+        ) {
+            eprintln!("validate: {e}");
+        }
+    }
+    // The ordering of Fig. 8: bigger bubbles for hotter jets (per size and flux) and for smaller
+    // particles (per temperature and flux), on the plateau diameters of finished runs.
+    let _ = writeln!(
+        md,
+        "\n## Fig. 8 ordering (plateau diameters, finished runs)\n"
+    );
+    let plateau: Vec<(&RunData, f64)> = runs
+        .iter()
+        .filter(|r| r.finished)
+        .filter_map(|r| plateau_diameter(r).map(|p| (r, p.0)))
+        .collect();
+    for (d, flux) in by_size_flux.keys() {
+        let mut v: Vec<(u32, f64)> = plateau
+            .iter()
+            .filter(|(r, _)| r.d_mm == *d && format!("{}", r.flux) == *flux)
+            .map(|(r, p)| (r.t_inj, *p))
+            .collect();
+        v.sort_by_key(|x| x.0);
+        if v.len() >= 2 {
+            let ok = v.windows(2).all(|w| w[1].1 >= w[0].1);
+            let _ = writeln!(
+                md,
+                "- {d} mm, {flux}: hotter jet, bigger bubble: {} ({})",
+                if ok { "yes" } else { "no" },
+                v.iter()
+                    .map(|x| format!("{} K {:.4} m", x.0, x.1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    let mut temps: Vec<(u32, String)> = plateau
+        .iter()
+        .map(|(r, _)| (r.t_inj, format!("{}", r.flux)))
+        .collect();
+    temps.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
+    temps.dedup();
+    for (t, flux) in temps {
+        let mut v: Vec<(u32, f64)> = plateau
+            .iter()
+            .filter(|(r, _)| r.t_inj == t && format!("{}", r.flux) == flux)
+            .map(|(r, p)| (r.d_mm, *p))
+            .collect();
+        v.sort_by_key(|x| x.0);
+        if v.len() >= 2 {
+            let ok = v.windows(2).all(|w| w[1].1 <= w[0].1);
+            let _ = writeln!(
+                md,
+                "- {t} K, {flux}: smaller particles, bigger bubble: {} ({})",
+                if ok { "yes" } else { "no" },
+                v.iter()
+                    .map(|x| format!("{} mm {:.4} m", x.0, x.1))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    let f = out.join("results.md");
+    std::fs::write(&f, md).map_err(|e| io(&f, e))?;
+    Ok(f)
+}

@@ -1,0 +1,131 @@
+//! `hotbed validate` on a synthetic campaign folder: bubble series with a known lumped decay
+//! rate and noise; the report's Table 4 rate recovers it within its reported uncertainty, the
+//! tables and figures are written, and unfinished runs are left out of the fits.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// SplitMix64 + Box-Muller (no extra crates).
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn normal(&mut self) -> f64 {
+        let (a, b) = (self.uniform().max(1e-300), self.uniform());
+        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
+    }
+}
+
+/// A run folder with a bubble whose mean temperature decays at `k` after 0.2 s, plus noise.
+fn fake_run(dir: &Path, name: &str, t_inj: f64, k: f64, d_b: f64, finished: bool, rng: &mut Rng) {
+    std::fs::create_dir_all(dir.join(name)).unwrap();
+    let mut csv = String::from(
+        "t,gas.pressure_drop,bubble.found,bubble.diameter,bubble.x,bubble.z,bubble.T_mean\n",
+    );
+    let t_end = if finished { 0.5 } else { 0.3 };
+    let n = (t_end / 0.0025f64).round() as usize;
+    let t_b0 = 300.0 + 0.5 * (t_inj - 300.0);
+    for i in 0..=n {
+        let t = i as f64 * 0.0025;
+        let found = t >= 0.02;
+        // Noise after t0 only: the fit normalises by T_b(t0) taken as exact (as the seed's
+        // Eq. 26 does), so noise on that one sample is an offset the reported uncertainty
+        // does not cover.
+        let temp = if t <= 0.2 {
+            t_inj - (t_inj - t_b0) * t / 0.2
+        } else {
+            300.0 + (t_b0 - 300.0) * (-k * (t - 0.2)).exp() * (1.0 + 0.01 * rng.normal())
+        };
+        let d = if t < 0.2 {
+            d_b * t / 0.2
+        } else {
+            d_b * (1.0 + 0.02 * rng.normal())
+        };
+        let _ = writeln!(
+            csv,
+            "{t},4000,{},{d},0.105,{},{temp}",
+            found as u8,
+            0.05 + 0.5 * t
+        );
+    }
+    std::fs::write(dir.join(name).join("series.csv"), csv).unwrap();
+    let steps = (t_end / 2.5e-5f64).round() as u64;
+    let summary = serde_json::json!({
+        "wall_seconds": 1.0,
+        "bubble": {"rise_velocity_m_s": 0.5},
+        "run": {"macro_steps_done": steps, "macro_steps_planned": if finished { steps } else { 24000 }, "interrupted_by": null, "write_failures": []},
+    });
+    std::fs::write(dir.join(name).join("summary.json"), summary.to_string()).unwrap();
+}
+
+#[test]
+fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
+    let tmp = tempfile::tempdir().unwrap();
+    let camp = tmp.path().join("camp");
+    let mut rng = Rng(9);
+    let k = 12.0;
+    for t in [300u32, 500, 700, 900] {
+        fake_run(
+            &camp,
+            &format!("scene_b_d2_t{t}_f17.55"),
+            t as f64,
+            k,
+            0.06 + 1e-5 * t as f64,
+            true,
+            &mut rng,
+        );
+    }
+    // Unfinished: not in the fit (its rate is far off, so it would show).
+    fake_run(
+        &camp,
+        "scene_b_d3_t900_f17.55",
+        900.0,
+        80.0,
+        0.05,
+        false,
+        &mut rng,
+    );
+    let out = tmp.path().join("validation");
+    let md = hotbed::validate::report(&camp, &out).unwrap();
+    let text = std::fs::read_to_string(&md).unwrap();
+    let t4 = std::fs::read_to_string(out.join("table4.csv")).unwrap();
+    let rows: Vec<&str> = t4.lines().skip(1).collect();
+    assert_eq!(rows.len(), 1, "{t4}");
+    let f: Vec<&str> = rows[0].split(',').collect();
+    // 300 K has no temperature contrast: not in the fit.
+    assert_eq!((f[0], f[1], f[2]), ("2", "17.55", "500 700 900"));
+    let (rate, se_pct): (f64, f64) = (f[3].parse().unwrap(), f[4].parse().unwrap());
+    let se = rate * se_pct / 100.0;
+    assert!((rate - k).abs() <= 3.0 * se, "rate {rate} ± {se} vs {k}");
+    assert!(se_pct > 0.0 && se_pct < 10.0, "{se_pct}");
+    // The seed's value beside it, and the verdict against its ±.
+    assert_eq!(f[5], "10.51");
+    assert!(
+        text.contains("| 2 | 17.55 |") && text.contains("10.51 ± 2.5 %"),
+        "{text}"
+    );
+    // h_b from Eq. 26 with V_b/A_b = d_b/4, and the seed's rate through our d_b.
+    let d_b: f64 = f[8].parse().unwrap();
+    assert!((d_b - 0.066).abs() < 0.003, "{d_b}");
+    // Tables 3, figures and data.
+    let t3 = std::fs::read_to_string(out.join("table3.csv")).unwrap();
+    assert!(t3.lines().any(|l| l.starts_with("2,4,2.2,0.5,")), "{t3}");
+    for png in [
+        "fig10_decay_d2_f17.55.png",
+        "fig8_diameter_d2_f17.55.png",
+        "fig8_diameter_d3_f17.55.png",
+        "fig9_temperature_f17.55.png",
+    ] {
+        assert!(out.join(png).is_file(), "{png}");
+    }
+    assert!(text.contains("no (partial)"), "{text}");
+    assert!(
+        text.contains("2 mm, 17.55: hotter jet, bigger bubble: yes"),
+        "{text}"
+    );
+}
