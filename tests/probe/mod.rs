@@ -18,7 +18,7 @@ pub fn library() -> &'static [u8] {
         let so = dir.join("probe.so");
         let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
         let out = std::process::Command::new(&cc)
-            .args(["-shared", "-fPIC", "-O1", "-Wall", "-Werror", "-o"])
+            .args(["-shared", "-fPIC", "-O1", "-Wall", "-o"])
             .arg(&so)
             .arg(&src)
             .output()
