@@ -112,7 +112,9 @@ fn colour_range(range: Option<(f64, f64)>, data: &[&[f64]]) -> (f64, f64) {
                 (a.min(v), b.max(v))
             })
     });
-    if hi > lo {
+    if !(lo.is_finite() && hi.is_finite()) {
+        (0.0, 1.0)
+    } else if hi > lo {
         (lo, hi)
     } else {
         (lo - 0.5, lo + 0.5)
@@ -138,6 +140,7 @@ fn draw_panel(
     plane: &[f64],
     (lo, hi): (f64, f64),
     caption: &str,
+    arrows: Option<(&[f64], &[f64])>,
 ) -> Result<(), PlotError> {
     let [nx, _, nz] = grid.n;
     let d = grid.dx();
@@ -156,12 +159,50 @@ fn draw_panel(
             (0..nz)
                 .flat_map(|k| (0..nx).map(move |i| (i, k)))
                 .map(|(i, k)| {
-                    let s = (plane[i + nx * k] - lo) / (hi - lo);
+                    let v = plane[i + nx * k];
+                    let s = (v - lo) / (hi - lo);
                     let (x0, z0) = (i as f64 * d[0], k as f64 * d[2]);
-                    Rectangle::new([(x0, z0), (x0 + d[0], z0 + d[2])], viridis(s).filled())
+                    // No value (no particles in the cell): light grey.
+                    let c = if v.is_finite() {
+                        viridis(s)
+                    } else {
+                        RGBColor(225, 225, 225)
+                    };
+                    Rectangle::new([(x0, z0), (x0 + d[0], z0 + d[2])], c.filled())
                 })
         )
     );
+    if let Some((ux, uz)) = arrows {
+        // One arrow per cell, from its centre, the fastest one cell wide.
+        let vmax = ux
+            .iter()
+            .zip(uz)
+            .map(|(a, b)| (a * a + b * b).sqrt())
+            .filter(|v| v.is_finite())
+            .fold(0.0, f64::max);
+        if vmax > 0.0 {
+            let scale = 0.9 * d[0].min(d[2]) / vmax;
+            let lines = (0..nz)
+                .flat_map(|k| (0..nx).map(move |i| (i, k)))
+                .filter_map(|(i, k)| {
+                    let (a, b) = (ux[i + nx * k], uz[i + nx * k]);
+                    if !(a.is_finite() && b.is_finite()) || a == 0.0 && b == 0.0 {
+                        return None;
+                    }
+                    let (xc, zc) = ((i as f64 + 0.5) * d[0], (k as f64 + 0.5) * d[2]);
+                    let (x1, z1) = (xc + a * scale, zc + b * scale);
+                    // Head: two short strokes back from the tip at +-25 degrees.
+                    let (l, ang) = (0.35 * (a * a + b * b).sqrt() * scale, b.atan2(a));
+                    let h1 = (x1 - l * (ang - 0.44).cos(), z1 - l * (ang - 0.44).sin());
+                    let h2 = (x1 - l * (ang + 0.44).cos(), z1 - l * (ang + 0.44).sin());
+                    Some(PathElement::new(
+                        vec![(xc, zc), (x1, z1), h1, (x1, z1), h2],
+                        WHITE.stroke_width(1),
+                    ))
+                });
+            tryd!(path, chart.draw_series(lines));
+        }
+    }
     tryd!(
         path,
         chart
@@ -260,9 +301,71 @@ pub fn multi_snapshot_png(
         } else {
             format!("t = {t:.3} s")
         };
-        draw_panel(path, area, grid, plane, range, &caption)?;
+        draw_panel(path, area, grid, plane, range, &caption, None)?;
     }
     draw_colour_bar(path, &bar, range)?;
+    tryd!(path, root.present());
+    Ok(size)
+}
+
+/// Like [`multi_snapshot_png`], but every panel has its own colour scale and bar (the seed's
+/// Figs. 4-7: the bubble cools fast, so one scale for all times flattens the later frames), and
+/// optionally gas velocity arrows `(u_x, u_z)` per frame over the field (Fig. 5a).
+pub fn snapshot_panels_png(
+    path: &Path,
+    grid: &Grid,
+    frames: &[(f64, &[f64])],
+    arrows: Option<&[(&[f64], &[f64])]>,
+    slice: DepthSlice,
+    range: Option<(f64, f64)>,
+    title: &str,
+) -> Result<(u32, u32), PlotError> {
+    if frames.is_empty() {
+        return Err(PlotError::Empty("no frames"));
+    }
+    // NaN is allowed here: cells without a value (no particles) are drawn grey.
+    if frames.iter().any(|(_, f)| f.len() != grid.cells()) {
+        return Err(PlotError::Empty("a field's length does not match the grid"));
+    }
+    if let Some(a) = arrows {
+        if a.len() != frames.len() {
+            return Err(PlotError::Empty("one velocity field per frame"));
+        }
+        for (ux, uz) in a {
+            check_field("u_x", ux, grid.cells())?;
+            check_field("u_z", uz, grid.cells())?;
+        }
+    }
+    ensure_font()?;
+    let pw = panel_width(grid) + BAR_W;
+    let size = (pw * frames.len() as u32, PANEL_H + TITLE_H);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    tryd!(path, root.fill(&WHITE));
+    let body = tryd!(path, root.titled(title, (FAMILY, 22)));
+    let cols = body.split_evenly((1, frames.len()));
+    for (n, (area, (t, f))) in cols.iter().zip(frames).enumerate() {
+        let plane = xz_plane(grid, f, slice);
+        let finite: Vec<f64> = plane.iter().copied().filter(|v| v.is_finite()).collect();
+        let r = colour_range(range, &[&finite]);
+        let planes_u =
+            arrows.map(|a| (xz_plane(grid, a[n].0, slice), xz_plane(grid, a[n].1, slice)));
+        let (panel, bar) = area.split_horizontally(pw - BAR_W);
+        let caption = if t.is_nan() {
+            String::new()
+        } else {
+            format!("t = {t:.3} s")
+        };
+        draw_panel(
+            path,
+            &panel,
+            grid,
+            &plane,
+            r,
+            &caption,
+            planes_u.as_ref().map(|(a, b)| (a.as_slice(), b.as_slice())),
+        )?;
+        draw_colour_bar(path, &bar, r)?;
+    }
     tryd!(path, root.present());
     Ok(size)
 }

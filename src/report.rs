@@ -348,13 +348,47 @@ pub fn plots(scene: &Scene, rec: &Record, out: &Path) -> Result<(), String> {
         .map_err(e)?;
         let tg: Vec<(f64, &[f64])> = frames.iter().map(|f| (f.t, f.t_gas.as_slice())).collect();
         if tg.iter().all(|(_, f)| f.len() == grid.cells()) {
-            plot::multi_snapshot_png(
+            // One scale per snapshot, as the seed's Figs. 4-7: the bubble cools fast.
+            plot::snapshot_panels_png(
                 &out.join("gas_temperature_snapshots.png"),
                 &grid,
                 &tg,
+                None,
                 DepthSlice::Average,
                 None,
-                "gas temperature [K]",
+                "gas temperature [K] (a scale per snapshot)",
+            )
+            .map_err(e)?;
+        }
+        let ts: Vec<(f64, &[f64])> = frames.iter().map(|f| (f.t, f.t_solid.as_slice())).collect();
+        if ts.iter().all(|(_, f)| f.len() == grid.cells()) {
+            plot::snapshot_panels_png(
+                &out.join("particle_temperature_snapshots.png"),
+                &grid,
+                &ts,
+                None,
+                DepthSlice::Average,
+                None,
+                "mean particle temperature per cell [K] (a scale per snapshot; grey: no particles)",
+            )
+            .map_err(e)?;
+        }
+        let vel: Vec<(&[f64], &[f64])> = frames
+            .iter()
+            .map(|f| (f.u_x.as_slice(), f.u_z.as_slice()))
+            .collect();
+        if vel
+            .iter()
+            .all(|(a, b)| a.len() == grid.cells() && b.len() == grid.cells())
+        {
+            plot::snapshot_panels_png(
+                &out.join("gas_velocity_snapshots.png"),
+                &grid,
+                &por,
+                Some(&vel),
+                DepthSlice::Average,
+                Some((0.3, 1.0)),
+                "gas porosity with interstitial gas velocity (arrows, longest one cell)",
             )
             .map_err(e)?;
         }

@@ -117,6 +117,11 @@ pub struct Frame {
     pub t_gas: Vec<f64>,
     /// Mean particle temperature per cell, heat_source / heat_coeff (NaN where no particles).
     pub t_solid: Vec<f64>,
+    /// Interstitial gas velocity at the cell centres, x and z \[m/s\] (empty if not recorded).
+    #[serde(default)]
+    pub u_x: Vec<f64>,
+    #[serde(default)]
+    pub u_z: Vec<f64>,
 }
 
 /// Resources for a unit: the scene and, for the DEM, the settled bed.
@@ -319,7 +324,7 @@ pub fn run_units(
     };
     let mut progress = Progress::new(
         &opts.quiet,
-        probe.scalar_value(&mut sys, "dem.n_particles")?,
+        particle_count(&mut sys),
         scene.time.dem_substeps as f64 * (h / scene.time.dt_fluid).round(),
         n_first,
         n_steps,
@@ -436,6 +441,26 @@ pub fn run_units(
         )));
     }
     Ok(rec)
+}
+
+/// The particle count a unit reports (`n_particles`, Integer or Real), for progress figures.
+fn particle_count(sys: &mut System) -> Option<f64> {
+    for u in sys.units.iter_mut() {
+        let md = u.description().clone();
+        if let Some(vr) = vr_of(&md, "n_particles", BaseType::Integer) {
+            let mut v = [0i32];
+            if u.get_integer(&[vr], &mut v).is_ok() {
+                return Some(v[0] as f64);
+            }
+        }
+        if let Some(vr) = vr_of(&md, "n_particles", BaseType::Real) {
+            let mut v = [0.0];
+            if u.get_real(&[vr], &mut v).is_ok() {
+                return Some(v[0]);
+            }
+        }
+    }
+    None
 }
 
 /// Load the newest valid checkpoint under `root` into the units and links; returns its macro
@@ -726,6 +751,8 @@ struct Probe {
     t_gas: Option<(usize, Vec<u32>)>,
     heat_source: Option<(usize, Vec<u32>)>,
     heat_coeff: Option<(usize, Vec<u32>)>,
+    u_x: Option<(usize, Vec<u32>)>,
+    u_z: Option<(usize, Vec<u32>)>,
 }
 
 impl Probe {
@@ -753,20 +780,9 @@ impl Probe {
             t_gas: find("T_gas"),
             heat_source: find("heat_source"),
             heat_coeff: find("heat_coeff"),
+            u_x: find("u_gas_x"),
+            u_z: find("u_gas_z"),
         })
-    }
-    /// The current value of the scalar output `unit.name`, if there is one.
-    fn scalar_value(&self, sys: &mut System, name: &str) -> Result<Option<f64>, RunError> {
-        for (u, n, vr) in &self.scalars {
-            if n == name {
-                let mut v = [0.0];
-                sys.units[*u]
-                    .get_real(&[*vr], &mut v)
-                    .map_err(MasterError::from)?;
-                return Ok(Some(v[0]));
-            }
-        }
-        Ok(None)
     }
     fn columns(&self) -> Vec<String> {
         let mut c: Vec<String> = self.scalars.iter().map(|s| s.1.clone()).collect();
@@ -800,6 +816,8 @@ impl Probe {
             porosity,
             t_gas,
             t_solid,
+            u_x: Self::read(sys, &self.u_x)?,
+            u_z: Self::read(sys, &self.u_z)?,
         })
     }
     fn row(&mut self, sys: &mut System, t: f64) -> Result<Row, RunError> {
