@@ -2,6 +2,7 @@
 //! tests/probe (a small C FMU after the Reference-FMUs Stair, Resource and Dahlquist), and the
 //! loader's refusal of hostile archives. Each test names the FMI 2.0 clause it checks.
 
+mod common;
 mod probe;
 
 use hotbed::master::fmu::{file_uri, Fmu, FmuInstance};
@@ -559,4 +560,52 @@ fn fmi2_4_2_4_terminate_before_free_instance() {
     );
     assert_eq!(of("failed").last().unwrap(), "fmi2FreeInstance");
     assert!(!of("failed").iter().any(|c| c == "fmi2Terminate"));
+}
+
+/// The probe is a valid FMI 2.0 FMU for fmpy's validator, and fmpy ends the Stair-like run
+/// (fmi2Discard + fmi2Terminated, FMI 2.0 §4.2.3) at the same time as `hotbed cosim`.
+#[test]
+fn fmi2_4_2_3_probe_valid_for_fmpy_and_terminates_where_fmpy_does() {
+    let Some(py) = common::python() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let fmu = probe_fmu(dir.path(), "probe", &probe::Options::default());
+    let code = "import sys, json\nfrom fmpy.validation import validate_fmu\n\
+                from fmpy import simulate_fmu\np = validate_fmu(sys.argv[1])\n\
+                r = simulate_fmu(sys.argv[1], stop_time=1.0, step_size=0.1, output_interval=0.1,\n\
+                    start_values={'terminate_at': 4}, output=['counter'])\n\
+                print(json.dumps({'problems': p, 't': [float(x) for x in r['time']],\n\
+                    'counter': [int(x) for x in r['counter']]}))";
+    let out = std::process::Command::new(py)
+        .args(["-c", code, fmu.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout).to_string();
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let last_line = text.lines().last().unwrap_or_default();
+    let v: serde_json::Value =
+        serde_json::from_str(last_line).unwrap_or_else(|e| panic!("{e}: {text}"));
+    assert_eq!(v["problems"].as_array().unwrap().len(), 0, "{v}");
+    let t_fmpy = v["t"].as_array().unwrap().last().unwrap().as_f64().unwrap();
+    let c_fmpy = v["counter"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()
+        .as_i64()
+        .unwrap();
+    let rows = run_system(
+        dir.path(),
+        &probe::Options::default(),
+        "t_end = 1.0\nstep = 0.1\n[parameters]\n\"a.terminate_at\" = 4\n",
+    )
+    .unwrap();
+    assert!(
+        (lastf(&rows, "t") - t_fmpy).abs() < 1e-12,
+        "fmpy ends at {t_fmpy}"
+    );
+    assert_eq!(last(&rows, "a.counter"), c_fmpy.to_string());
 }

@@ -158,6 +158,8 @@ pub fn model_description(o: &Options) -> String {
   <ModelStructure>
     <Outputs>
 {outputs}    </Outputs>
+    <InitialUnknowns>
+{outputs}    </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>
 "#,
