@@ -3,7 +3,9 @@
 //! Each `<modelIdentifier>.fmu` holds `modelDescription.xml` (generated from the unit's own
 //! variable table, so XML and value references cannot drift), `binaries/linux64/<id>.so` (the
 //! cdylib built by `cargo build --release --workspace`) and `resources/` with `scene.toml` (and,
-//! for the DEM unit, the settled bed, so every instance starts from the same packed bed).
+//! for the DEM unit, the settled bed, so every instance starts from the same packed bed) and,
+//! from [`export_scene`], `start_inputs.bin`: the coupling inputs' start values
+//! ([`crate::start_values`]).
 
 use crate::master::archive;
 use crate::scene::Scene;
@@ -63,8 +65,11 @@ pub fn find_library(model_identifier: &str) -> Result<PathBuf, ExportError> {
     })
 }
 
+/// One file under `resources/`: name and bytes.
+pub type Resource = (String, Vec<u8>);
+
 /// Extra files a unit ships in `resources/` besides `scene.toml`.
-pub type Resources = Vec<(String, Vec<u8>)>;
+pub type Resources = Vec<Resource>;
 
 /// Export unit `U` for `scene` into `out_dir/<id>.fmu`; `extra` are additional resources.
 pub fn export_unit<U: Unit>(
@@ -91,10 +96,7 @@ pub fn export_unit<U: Unit>(
         std::fs::write(res.join(&name), &bytes).map_err(io)?;
         files.push((format!("resources/{name}"), bytes));
     }
-    let unit = U::instantiate(Some(&res), &Log::silent()).map_err(|why| ExportError::Unit {
-        unit: id.into(),
-        why,
-    })?;
+    let unit = instantiate_staged::<U>(&res)?;
     drop(stage);
     let xml = fmi2_shell::model_description_xml(
         &unit,
@@ -116,11 +118,89 @@ pub fn export_unit<U: Unit>(
     Ok(path)
 }
 
-/// Export both units of `scene` into `out_dir`: `hotbed_gas.fmu` and `hotbed_dem.fmu`.
+fn instantiate_staged<U: Unit>(res: &Path) -> Result<U, ExportError> {
+    U::instantiate(Some(res), &Log::silent()).map_err(|why| ExportError::Unit {
+        unit: U::MODEL_IDENTIFIER.into(),
+        why,
+    })
+}
+
+/// Unit `U` instantiated from `scene` and `extra` staged as its `resources/`, as an importer
+/// will (the staging folder is removed on return).
+fn staged_unit<U: Unit>(scene: &Scene, extra: &Resources) -> Result<U, ExportError> {
+    let id = U::MODEL_IDENTIFIER;
+    let stage = crate::interrupt::TempDir::new(&format!("hotbed-start-{id}-"))
+        .map_err(|e| ExportError::Io(format!("{id}: cannot make a temporary folder: {e}")))?;
+    let res = stage.path().join("resources");
+    let io = |e: std::io::Error| ExportError::Io(format!("{}: {e}", res.display()));
+    std::fs::create_dir_all(&res).map_err(io)?;
+    std::fs::write(res.join("scene.toml"), scene.to_toml()).map_err(io)?;
+    for (name, bytes) in extra {
+        std::fs::write(res.join(name), bytes).map_err(io)?;
+    }
+    instantiate_staged::<U>(&res)
+}
+
+/// Real blocks `names` of `unit` as they are right after instantiation.
+fn initial_fields<U: Unit>(unit: &U, names: &[&str]) -> Result<Vec<Vec<f64>>, ExportError> {
+    let vars = unit.variables();
+    names
+        .iter()
+        .map(|n| {
+            let why = |why: String| ExportError::Unit {
+                unit: U::MODEL_IDENTIFIER.into(),
+                why,
+            };
+            let var = vars
+                .find(n)
+                .ok_or_else(|| why(format!("no variable `{n}`")))?;
+            let mut v = vec![0.0; vars.vars[var].len];
+            unit.get_real(var, 0, &mut v).map_err(why)?;
+            Ok(v)
+        })
+        .collect()
+}
+
+/// The start values of both units' coupling inputs ([`crate::start_values`]): the gas unit's
+/// initial output fields become the DEM's input starts; the DEM, instantiated with them and
+/// its bed (`dem_res`), gives its initial coupling fields (the ones it publishes at
+/// fmi2ExitInitializationMode when nothing is changed before) as the gas's input starts.
+/// Returns the `(gas, dem)` resource entries.
+pub fn start_resources(
+    scene: &Scene,
+    dem_res: &Resources,
+) -> Result<(Resource, Resource), ExportError> {
+    use crate::{dem, gas, start_values};
+    let encode = |names: &[&str], f: &[Vec<f64>]| {
+        let named: Vec<(&str, &[f64])> = names
+            .iter()
+            .zip(f)
+            .map(|(n, v)| (*n, v.as_slice()))
+            .collect();
+        (
+            start_values::RESOURCE.to_string(),
+            start_values::encode(&named),
+        )
+    };
+    let g = staged_unit::<gas::GasUnit>(scene, &Vec::new())?;
+    let gas_out = initial_fields(&g, &gas::unit::OUTPUT_FIELDS)?;
+    drop(g);
+    let dem_start = encode(&dem::unit::INPUT_FIELDS, &gas_out);
+    let mut res = dem_res.clone();
+    res.push(dem_start.clone());
+    let d = staged_unit::<dem::DemUnit>(scene, &res)?;
+    let dem_out = initial_fields(&d, &dem::unit::OUTPUT_FIELDS)?;
+    Ok((encode(&gas::unit::INPUT_FIELDS, &dem_out), dem_start))
+}
+
+/// Export both units of `scene` into `out_dir`: `hotbed_gas.fmu` and `hotbed_dem.fmu`, their
+/// coupling inputs starting at the other unit's initial fields ([`start_resources`]).
 pub fn export_scene(scene: &Scene, out_dir: &Path) -> Result<[PathBuf; 2], ExportError> {
-    let dem_res = dem_resources(scene)?;
+    let mut dem_res = dem_resources(scene)?;
+    let (gas_start, dem_start) = start_resources(scene, &dem_res)?;
+    dem_res.push(dem_start);
     Ok([
-        export_unit::<crate::gas::GasUnit>(scene, Vec::new(), out_dir)?,
+        export_unit::<crate::gas::GasUnit>(scene, vec![gas_start], out_dir)?,
         export_unit::<crate::dem::DemUnit>(scene, dem_res, out_dir)?,
     ])
 }

@@ -23,5 +23,6 @@ pub mod report;
 pub mod run;
 pub mod checkpoint;
 pub mod scene;
+pub mod start_values;
 pub mod units;
 pub mod validate;

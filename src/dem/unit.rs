@@ -4,7 +4,9 @@
 //!   ([`super::BED_RESOURCE`]) when present, else it is built from the scene (a `Fill` bed is
 //!   settled then, which may take long: the exporter ships a settled bed).
 //! * Inputs (blocks, one value per cell, grid order): `u_gas_x/y/z` \[m/s\], `p_gas` \[Pa\],
-//!   `T_gas` \[K\], `rho_gas` \[kg/m3\]; start values from the scene.
+//!   `T_gas` \[K\], `rho_gas` \[kg/m3\]; they start at `<resources>/start_inputs.bin` when the
+//!   FMU ships it (the gas unit's initial fields, [`crate::start_values`]), else uniform at the
+//!   scene's gas state.
 //! * Outputs: the coupling blocks `porosity`, `beta`, `alpha_x/y/z`, `heat_source`, `heat_coeff`
 //!   (see [`super::coupling`]) and the scalars `n_particles`, `kinetic_energy` \[J\],
 //!   `mean_particle_temperature` \[K\], `particle_enthalpy` \[J\], `max_overlap_ratio` \[-\].
@@ -94,7 +96,28 @@ pub struct DemUnit {
     initial: DemCore,
 }
 
-fn table(cells: usize, scene: &Scene, start: &GasFields, params: &[f64; 9]) -> VarTable {
+/// The coupling inputs in table order.
+pub const INPUT_FIELDS: [&str; 6] = ["u_gas_x", "u_gas_y", "u_gas_z", "p_gas", "T_gas", "rho_gas"];
+/// The coupling output fields in table order.
+pub const OUTPUT_FIELDS: [&str; 7] = [
+    "porosity",
+    "beta",
+    "alpha_x",
+    "alpha_y",
+    "alpha_z",
+    "heat_source",
+    "heat_coeff",
+];
+
+/// The variable table. With `per_cell` the input blocks carry `start` element by element (the
+/// gas's initial fields, see [`crate::start_values`]), else the uniform value of cell 0.
+fn table(
+    cells: usize,
+    scene: &Scene,
+    start: &GasFields,
+    per_cell: bool,
+    params: &[f64; 9],
+) -> VarTable {
     use Causality::*;
     use Variability::*;
     let mut v = Vec::new();
@@ -103,31 +126,35 @@ fn table(cells: usize, scene: &Scene, start: &GasFields, params: &[f64; 9]) -> V
             "u_gas_x",
             "Interstitial gas velocity x at cell centres",
             "m/s",
-            start.u[0][0],
+            &start.u[0],
         ),
         (
             "u_gas_y",
             "Interstitial gas velocity y at cell centres",
             "m/s",
-            start.u[1][0],
+            &start.u[1],
         ),
         (
             "u_gas_z",
             "Interstitial gas velocity z at cell centres",
             "m/s",
-            start.u[2][0],
+            &start.u[2],
         ),
-        ("p_gas", "Gas pressure at cell centres", "Pa", start.p[0]),
-        ("T_gas", "Gas temperature at cell centres", "K", start.t[0]),
+        ("p_gas", "Gas pressure at cell centres", "Pa", &start.p),
+        ("T_gas", "Gas temperature at cell centres", "K", &start.t),
         (
             "rho_gas",
             "Gas density at cell centres",
             "kg/m3",
-            start.rho[0],
+            &start.rho,
         ),
     ];
     for (n, d, u, s) in inputs {
-        v.push(VarSpec::real(n, d, Input, Continuous, Some(s), u, cells));
+        v.push(if per_cell {
+            VarSpec::real_block(n, d, Input, Continuous, s.clone(), u)
+        } else {
+            VarSpec::real(n, d, Input, Continuous, Some(s[0]), u, cells)
+        });
     }
     let outputs = [
         ("porosity", "Gas volume fraction eps", ""),
@@ -220,7 +247,20 @@ impl DemUnit {
         for w in &solver.warnings {
             log.warning(w);
         }
-        let inputs = start_inputs(&scene);
+        let cells = scene.domain.grid().cells();
+        let mut inputs = start_inputs(&scene);
+        let shipped = crate::start_values::load(resources, &INPUT_FIELDS, cells)?;
+        let per_cell = shipped.is_some();
+        if let Some(mut f) = shipped {
+            let mut take = |k: usize| std::mem::take(&mut f[k]);
+            inputs.u = [take(0), take(1), take(2)];
+            inputs.p = take(3);
+            inputs.t = take(4);
+            inputs.rho = take(5);
+            inputs
+                .validate(&scene.domain.grid())
+                .map_err(|e| format!("start values of the coupling inputs: {e}"))?;
+        }
         let sp = &scene.particles;
         let params = [
             scene.gas.viscosity,
@@ -233,8 +273,7 @@ impl DemUnit {
             sp.friction,
             sp.cp,
         ];
-        let cells = scene.domain.grid().cells();
-        let table = table(cells, &scene, &inputs, &params);
+        let table = table(cells, &scene, &inputs, per_cell, &params);
         let mut core = DemCore {
             solver,
             inputs,

@@ -1,7 +1,9 @@
 //! The gas solver as an FMI 2.0 co-simulation unit (`hotbed_gas`).
 //!
 //! Inputs (blocks of one value per interior cell, grid order): porosity, beta, alpha_x/y/z,
-//! heat_source, heat_coeff. Outputs: u_gas_x/y/z (cell-centred interstitial velocity, the mean of
+//! heat_source, heat_coeff; they start at `<resources>/start_inputs.bin` when the FMU ships it
+//! (the DEM's initial fields, [`crate::start_values`]), else at porosity 1, no drag, no heat.
+//! Outputs: u_gas_x/y/z (cell-centred interstitial velocity, the mean of
 //! the cell's two faces), p_gas, T_gas, rho_gas, and scalars. The scene comes from
 //! `<resources>/scene.toml`. A communication step must be a whole multiple of `dt_fluid`; inputs
 //! are validated before stepping and a failed step leaves the state as it was.
@@ -66,6 +68,8 @@ pub struct GasUnit {
     params: Vec<Param>,
     gas: GasSolver,
     input: Coupling,
+    /// The inputs' start values (fmi2Reset returns to them).
+    start_input: Coupling,
     last: StepStats,
     vtk_interval: f64,
     output_dir: String,
@@ -74,7 +78,22 @@ pub struct GasUnit {
     backup: Option<GasState>,
 }
 
-fn table(cells: usize, scene: &Scene, params: &[Param]) -> VarTable {
+/// The coupling inputs in table order (value references of the input blocks).
+pub const INPUT_FIELDS: [&str; N_INPUTS] = [
+    "porosity",
+    "beta",
+    "alpha_x",
+    "alpha_y",
+    "alpha_z",
+    "heat_source",
+    "heat_coeff",
+];
+/// The output fields in table order.
+pub const OUTPUT_FIELDS: [&str; 6] = OUT_FIELDS;
+
+/// The variable table; `start` (the DEM's initial fields, see [`crate::start_values`]) gives
+/// the input blocks per-element start values, else they start uniform (no particles).
+fn table(cells: usize, scene: &Scene, params: &[Param], start: Option<&Coupling>) -> VarTable {
     let mut vars = Vec::new();
     let inputs: [(&str, &str, f64, &str); N_INPUTS] = [
         ("porosity", "gas volume fraction eps", 1.0, ""),
@@ -115,16 +134,26 @@ fn table(cells: usize, scene: &Scene, params: &[Param]) -> VarTable {
             "W/(m3.K)",
         ),
     ];
-    for (n, d, s, u) in inputs {
-        vars.push(VarSpec::real(
-            n,
-            d,
-            Causality::Input,
-            Variability::Continuous,
-            Some(s),
-            u,
-            cells,
-        ));
+    for (k, (n, d, s, u)) in inputs.into_iter().enumerate() {
+        vars.push(match start {
+            Some(c) => VarSpec::real_block(
+                n,
+                d,
+                Causality::Input,
+                Variability::Continuous,
+                c.fields()[k].1.clone(),
+                u,
+            ),
+            None => VarSpec::real(
+                n,
+                d,
+                Causality::Input,
+                Variability::Continuous,
+                Some(s),
+                u,
+                cells,
+            ),
+        });
     }
     let units = ["m/s", "m/s", "m/s", "Pa", "K", "kg/m3"];
     for (n, u) in OUT_FIELDS.iter().zip(units) {
@@ -176,13 +205,24 @@ fn table(cells: usize, scene: &Scene, params: &[Param]) -> VarTable {
 impl GasUnit {
     /// Build from a scene (the in-process path; `instantiate` reads it from the resources).
     pub fn from_scene(scene: Scene) -> UnitResult<GasUnit> {
+        GasUnit::with_start(scene, None)
+    }
+
+    /// Build from a scene with the coupling inputs starting at `start` (checked; the DEM's
+    /// initial fields, see [`crate::start_values`]); `None`: no particles.
+    pub fn with_start(scene: Scene, start: Option<Coupling>) -> UnitResult<GasUnit> {
         let gas = GasSolver::new(&scene).map_err(|e| e.to_string())?;
         let cells = gas.grid().cells();
+        if let Some(c) = &start {
+            c.validate(gas.grid())
+                .map_err(|e| format!("start values of the coupling inputs: {e}"))?;
+        }
         let params = params::table(&scene);
         Ok(GasUnit {
-            vars: table(cells, &scene, &params),
+            vars: table(cells, &scene, &params, start.as_ref()),
             params,
-            input: Coupling::empty(cells),
+            start_input: start.clone().unwrap_or_else(|| Coupling::empty(cells)),
+            input: start.unwrap_or_else(|| Coupling::empty(cells)),
             vtk_interval: scene.output.vtk_interval,
             scene,
             gas,
@@ -288,7 +328,18 @@ impl Unit for GasUnit {
     fn instantiate(resources: Option<&Path>, _log: &Log) -> UnitResult<Self> {
         let dir = resources.ok_or("the gas unit needs its resources folder with scene.toml")?;
         let scene = Scene::load(&dir.join("scene.toml")).map_err(|e| e.to_string())?;
-        GasUnit::from_scene(scene)
+        let cells = scene.domain.grid().cells();
+        let start = crate::start_values::load(Some(dir), &INPUT_FIELDS, cells)?.map(|mut f| {
+            let mut take = |k: usize| std::mem::take(&mut f[k]);
+            Coupling {
+                porosity: take(0),
+                beta: take(1),
+                alpha: [take(2), take(3), take(4)],
+                heat_source: take(5),
+                heat_coeff: take(6),
+            }
+        });
+        GasUnit::with_start(scene, start)
     }
 
     fn variables(&self) -> &VarTable {
@@ -444,7 +495,7 @@ impl Unit for GasUnit {
 
     fn reset(&mut self, _log: &Log) -> UnitResult {
         self.gas = GasSolver::new(&self.scene).map_err(|e| e.to_string())?;
-        self.input = Coupling::empty(self.gas.grid().cells());
+        self.input.clone_from(&self.start_input);
         self.last = StepStats::default();
         self.next_vtk = 0.0;
         self.vtk_index = 0;

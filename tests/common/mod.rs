@@ -34,3 +34,23 @@ pub fn python() -> Option<String> {
         }
     }
 }
+
+/// The Python with cofmupy 1.0: $HOTBED_COFMUPY_PYTHON (cofmupy pins fmpy 0.3.20, so .ci/run
+/// keeps it in its own venv, `.venv-cofmupy`). None (the test says it is skipped) outside CI;
+/// under CI a missing cofmupy is a failure.
+pub fn cofmupy_python() -> Option<String> {
+    match std::env::var("HOTBED_COFMUPY_PYTHON") {
+        Ok(p) if !p.is_empty() => Some(p),
+        _ => {
+            if std::env::var("CI").is_ok() {
+                panic!(
+                    "CI: HOTBED_COFMUPY_PYTHON must point at a Python with cofmupy (see .ci/run)"
+                );
+            }
+            eprintln!(
+                "skipped: set HOTBED_COFMUPY_PYTHON to a Python with cofmupy (bash .ci/run does)"
+            );
+            None
+        }
+    }
+}

@@ -231,6 +231,7 @@ impl VarTable {
             let kind = match &v.ty {
                 VarType::Real {
                     start,
+                    starts: _,
                     unit,
                     min,
                     max,
@@ -266,6 +267,10 @@ impl VarTable {
             let description = (!v.description.is_empty()).then(|| v.description.clone());
             for k in 0..v.len {
                 let index = d.model_variables.len() as u32 + 1;
+                let mut kind = kind.clone();
+                if let (md::VariableKind::Real(r), true) = (&mut kind, write_start) {
+                    r.start = v.real_start(k);
+                }
                 d.model_variables.push(md::ScalarVariable {
                     name: info.naming.element_name(&v.name, v.len, k),
                     value_reference: first + k as u32,
@@ -274,7 +279,7 @@ impl VarTable {
                     variability: variability(v.variability),
                     initial,
                     can_handle_multiple_set_per_time_instant: None,
-                    kind: kind.clone(),
+                    kind,
                     annotations: Vec::new(),
                 });
                 if v.causality == Causality::Output {

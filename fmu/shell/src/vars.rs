@@ -26,6 +26,11 @@ pub enum Variability {
 pub enum VarType {
     Real {
         start: Option<f64>,
+        /// Start values element by element (a block whose cells start at different values,
+        /// e.g. a field at its initial state): `len` entries that override `start`.
+        /// Not serialized when absent, so a table without it hashes (GUID) as before.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        starts: Option<Vec<f64>>,
         /// Unit, e.g. "m/s" (declared in UnitDefinitions).
         unit: Option<String>,
         min: Option<f64>,
@@ -73,12 +78,40 @@ impl VarSpec {
             variability,
             ty: VarType::Real {
                 start,
+                starts: None,
                 unit: (!unit.is_empty()).then(|| unit.to_string()),
                 min: None,
                 max: None,
                 nominal: None,
             },
             len,
+        }
+    }
+
+    /// A Real block of `starts.len()` elements, element `k` starting at `starts[k]`.
+    pub fn real_block(
+        name: &str,
+        description: &str,
+        causality: Causality,
+        variability: Variability,
+        starts: Vec<f64>,
+        unit: &str,
+    ) -> VarSpec {
+        let len = starts.len();
+        let mut v = VarSpec::real(name, description, causality, variability, None, unit, len);
+        if let VarType::Real { starts: s, .. } = &mut v.ty {
+            *s = Some(starts);
+        }
+        v
+    }
+
+    /// The start value of element `k`, if any (Real only; see [`VarType::Real`]'s `starts`).
+    pub fn real_start(&self, k: usize) -> Option<f64> {
+        match &self.ty {
+            VarType::Real { start, starts, .. } => {
+                starts.as_ref().and_then(|s| s.get(k).copied()).or(*start)
+            }
+            _ => None,
         }
     }
 }
@@ -129,7 +162,7 @@ impl VarType {
     /// Whether a start value is given.
     pub fn has_start(&self) -> bool {
         match self {
-            VarType::Real { start, .. } => start.is_some(),
+            VarType::Real { start, starts, .. } => start.is_some() || starts.is_some(),
             VarType::Integer { start } => start.is_some(),
             VarType::Boolean { start } => start.is_some(),
             VarType::String { start } => start.is_some(),
@@ -355,6 +388,23 @@ impl VarTable {
                     "variable {n:?} ({:?}, {:?}) needs a start value",
                     v.causality, v.variability
                 ));
+            }
+            if let VarType::Real {
+                starts: Some(s), ..
+            } = &v.ty
+            {
+                if s.len() != v.len {
+                    return Err(format!(
+                        "variable {n:?}: {} start values for {} elements",
+                        s.len(),
+                        v.len
+                    ));
+                }
+                if let Some(k) = s.iter().position(|x| !x.is_finite()) {
+                    return Err(format!(
+                        "variable {n:?}: start of element {k} is not finite"
+                    ));
+                }
             }
             if v.causality == C::CalculatedParameter && v.ty.has_start() {
                 return Err(format!(

@@ -66,6 +66,7 @@ fn validation_names_the_offending_variable() {
         &|v| {
             v[U].ty = VarType::Real {
                 start: None,
+                starts: None,
                 unit: None,
                 min: None,
                 max: None,
@@ -91,6 +92,7 @@ fn validation_names_the_offending_variable() {
             v[X].variability = Variability::Fixed;
             v[X].ty = VarType::Real {
                 start: Some(1.0),
+                starts: None,
                 unit: None,
                 min: None,
                 max: None,
@@ -114,6 +116,7 @@ fn guid_is_a_deterministic_function_of_table_and_scene() {
     let mut t2 = table();
     t2.vars[K].ty = VarType::Real {
         start: Some(1.5),
+        starts: None,
         unit: Some("1/s".into()),
         min: None,
         max: None,
@@ -235,4 +238,47 @@ fn structured_naming_is_declared() {
     );
     assert!(d.variable_by_name("x[1000]").is_some());
     assert!(d.variable_by_name("x[0]").is_none());
+}
+
+/// FMI 2.0 section 2.2.7 (ScalarVariable `start`): a block may start each element at its own
+/// value; every element's ScalarVariable carries its own start, and a wrong count or a
+/// non-finite start is refused naming the variable.
+#[test]
+fn per_element_start_values() {
+    let starts: Vec<f64> = (0..N).map(|k| 0.5 + k as f64 * 1e-3).collect();
+    let mut t = table();
+    t.vars[U] = VarSpec::real_block(
+        "u",
+        "input block",
+        Causality::Input,
+        Variability::Continuous,
+        starts.clone(),
+        "m/s",
+    );
+    assert_eq!(t.validate(), Ok(()));
+    assert_eq!(t.vars[U].real_start(7), Some(starts[7]));
+    let d = t.model_description("m", "m", &t.guid(""), "", None);
+    let d = md::ModelDescription::from_xml(&d.to_xml()).unwrap();
+    for k in [0, 1, 500, N - 1] {
+        let v = d.variable_by_name(&format!("u[{k}]")).unwrap();
+        assert_eq!(v.real().unwrap().start, Some(starts[k]), "u[{k}]");
+    }
+    assert_ne!(t.guid(""), table().guid(""));
+    let mut short = t.clone();
+    short.vars[U] = VarSpec::real_block(
+        "u",
+        "",
+        Causality::Input,
+        Variability::Continuous,
+        starts[1..].to_vec(),
+        "",
+    );
+    short.vars[U].len = N;
+    let e = short.validate().unwrap_err();
+    assert!(e.contains("\"u\"") && e.contains("start values"), "{e}");
+    let mut nan = starts;
+    nan[3] = f64::NAN;
+    t.vars[U] = VarSpec::real_block("u", "", Causality::Input, Variability::Continuous, nan, "");
+    let e = t.validate().unwrap_err();
+    assert!(e.contains("element 3"), "{e}");
 }
