@@ -240,6 +240,18 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
             if let Ok(rs) = crate::analysis::bubble::rise_summary(&fit, u_bg, 0.5) {
                 out["u0_over_ub"] = json!(rs.ratio);
                 out["u0_over_ub_se"] = json!(rs.ratio_se);
+                // The seed's Table 3 value for this particle size, where it has one.
+                let d_mm = scene.particles.diameter * 1e3;
+                if let Some(seed) = crate::validate::SEED_TABLE3
+                    .iter()
+                    .find(|s| (s.0 as f64 - d_mm).abs() < 1e-6)
+                {
+                    out["seed_u0_over_ub"] = json!(seed.3);
+                    out["seed_u0_over_ub_note"] = json!(format!(
+                        "seed Table 3, d = {} mm, its 0.21 m wide bed",
+                        seed.0
+                    ));
+                }
             }
         }
     }

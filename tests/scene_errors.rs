@@ -45,39 +45,39 @@ fn wrong_key_is_named() {
 
 #[test]
 fn wrong_unit_is_named() {
-    let e = err(&default_with("diameter = \"2 mm\"", "diameter = \"2 kg\""));
+    let e = err(&default_with("diameter = \"3 mm\"", "diameter = \"3 kg\""));
     assert!(
-        e.contains("my_scene.toml") && e.contains("2 kg") && e.contains("length"),
+        e.contains("my_scene.toml") && e.contains("3 kg") && e.contains("length"),
         "{e}"
     );
 }
 
 #[test]
 fn negative_diameter_is_named() {
-    let e = err(&default_with("diameter = \"2 mm\"", "diameter = \"-2 mm\""));
+    let e = err(&default_with("diameter = \"3 mm\"", "diameter = \"-3 mm\""));
     assert!(
-        e.contains("particles.diameter") && e.contains("-0.002"),
+        e.contains("particles.diameter") && e.contains("-0.003"),
         "{e}"
     );
 }
 
 #[test]
 fn grid_that_does_not_fit_the_box() {
-    // 300 cells over 0.21 m are 0.7 mm, smaller than a 2 mm particle.
-    let e = err(&default_with("cells = [15, 2, 30]", "cells = [15, 2, 300]"));
-    assert!(e.contains("domain.cells[2]") && e.contains("300"), "{e}");
-    let e = err(&default_with("cells = [15, 2, 30]", "cells = [15, 0, 30]"));
+    // 480 cells over 0.36 m are 0.75 mm, smaller than a 3 mm particle.
+    let e = err(&default_with("cells = [9, 2, 48]", "cells = [9, 2, 480]"));
+    assert!(e.contains("domain.cells[2]") && e.contains("480"), "{e}");
+    let e = err(&default_with("cells = [9, 2, 48]", "cells = [9, 0, 48]"));
     assert!(e.contains("domain.cells[1]"), "{e}");
 }
 
 #[test]
 fn nozzle_outside_its_face() {
     let e = err(&default_with(
-        "span_a = [0.0455, 0.0595]",
-        "span_a = [0.05, 0.12]",
+        "span_a = [0.056, 0.070]",
+        "span_a = [0.05, 0.13]",
     ));
     assert!(
-        e.contains("gas.nozzles[0].span_a") && e.contains("0.12"),
+        e.contains("gas.nozzles[0].span_a") && e.contains("0.13"),
         "{e}"
     );
 }
