@@ -443,25 +443,46 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         .filter(|r| r.finished)
         .filter_map(|r| plateau_diameter(r).map(|p| (r, p.0)))
         .collect();
-    for (d, flux) in by_size_flux.keys() {
+    // One line per group: `key` picks the varied quantity, `want_up` the expected direction.
+    let ordering = |md: &mut String,
+                    label: String,
+                    claim: &str,
+                    unit: &str,
+                    want_up: bool,
+                    pick: &dyn Fn(&RunData) -> Option<u32>| {
         let mut v: Vec<(u32, f64)> = plateau
             .iter()
-            .filter(|(r, _)| r.d_mm == *d && format!("{}", r.flux) == *flux)
-            .map(|(r, p)| (r.t_inj, *p))
+            .filter_map(|(r, p)| pick(r).map(|k| (k, *p)))
             .collect();
         v.sort_by_key(|x| x.0);
         if v.len() >= 2 {
-            let ok = v.windows(2).all(|w| w[1].1 >= w[0].1);
+            let ok = v.windows(2).all(|w| {
+                if want_up {
+                    w[1].1 >= w[0].1
+                } else {
+                    w[1].1 <= w[0].1
+                }
+            });
             let _ = writeln!(
                 md,
-                "- {d} mm, {flux}: hotter jet, bigger bubble: {} ({})",
+                "- {label}: {claim}: {} ({})",
                 if ok { "yes" } else { "no" },
                 v.iter()
-                    .map(|x| format!("{} K {:.4} m", x.0, x.1))
+                    .map(|x| format!("{} {unit} {:.4} m", x.0, x.1))
                     .collect::<Vec<_>>()
                     .join(", ")
             );
         }
+    };
+    for (d, flux) in by_size_flux.keys() {
+        ordering(
+            &mut md,
+            format!("{d} mm, {flux}"),
+            "hotter jet, bigger bubble",
+            "K",
+            true,
+            &|r| (r.d_mm == *d && format!("{}", r.flux) == *flux).then_some(r.t_inj),
+        );
     }
     let mut temps: Vec<(u32, String)> = plateau
         .iter()
@@ -470,24 +491,14 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     temps.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.cmp(&b.1)));
     temps.dedup();
     for (t, flux) in temps {
-        let mut v: Vec<(u32, f64)> = plateau
-            .iter()
-            .filter(|(r, _)| r.t_inj == t && format!("{}", r.flux) == flux)
-            .map(|(r, p)| (r.d_mm, *p))
-            .collect();
-        v.sort_by_key(|x| x.0);
-        if v.len() >= 2 {
-            let ok = v.windows(2).all(|w| w[1].1 <= w[0].1);
-            let _ = writeln!(
-                md,
-                "- {t} K, {flux}: smaller particles, bigger bubble: {} ({})",
-                if ok { "yes" } else { "no" },
-                v.iter()
-                    .map(|x| format!("{} mm {:.4} m", x.0, x.1))
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            );
-        }
+        ordering(
+            &mut md,
+            format!("{t} K, {flux}"),
+            "smaller particles, bigger bubble",
+            "mm",
+            false,
+            &|r| (r.t_inj == t && format!("{}", r.flux) == flux).then_some(r.d_mm),
+        );
     }
     let f = out.join("results.md");
     std::fs::write(&f, md).map_err(|e| io(&f, e))?;

@@ -1,6 +1,9 @@
 //! Bubble detection, rise velocity, temperature-decay fits and the reference correlations, on
 //! synthetic fields with known answers.
 
+mod common;
+use common::Rng;
+
 use hotbed::analysis::bubble::{
     bubble_mean_temperature, detect_bubble, rise_summary, rise_velocity, BubbleOptions, Select,
 };
@@ -136,22 +139,6 @@ fn rise_velocity_of_a_moving_disc() {
     let s = rise_summary(&fit, 1.1, 0.5).unwrap();
     assert!((s.u0 - 2.2).abs() < 1e-12);
     assert!((s.ratio - 2.2 / fit.slope).abs() < 1e-12);
-}
-
-/// SplitMix64 + Box-Muller: reproducible Gaussian noise without extra crates.
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
-    }
 }
 
 #[test]

@@ -2,24 +2,11 @@
 //! rate and noise; the report's Table 4 rate recovers it within its reported uncertainty, the
 //! tables and figures are written, and unfinished runs are left out of the fits.
 
+mod common;
+use common::Rng;
+
 use std::fmt::Write as _;
 use std::path::Path;
-
-/// SplitMix64 + Box-Muller (no extra crates).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn normal(&mut self) -> f64 {
-        let (a, b) = (self.uniform().max(1e-300), self.uniform());
-        (-2.0 * a.ln()).sqrt() * (2.0 * std::f64::consts::PI * b).cos()
-    }
-}
 
 /// A run folder with a bubble whose mean temperature decays at `k` after 0.2 s, plus noise.
 fn fake_run(dir: &Path, name: &str, t_inj: f64, k: f64, d_b: f64, finished: bool, rng: &mut Rng) {
