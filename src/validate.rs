@@ -25,6 +25,10 @@ pub const SEED_TABLE3: [(u32, f64, f64, f64); 3] =
     [(1, 1.16, 0.8, 1.45), (2, 2.2, 0.5, 4.4), (3, 2.8, 0.4, 7.0)];
 /// Start of the decay fit \[s\] (seed: t0 = 0.2 s).
 pub const T0: f64 = 0.2;
+/// The initial quick drop (seed Section 5: "when the injection is stopped the temperature
+/// initially drops very fast ... the cooling down after the initial quick drop is much
+/// slower"): each series from t0 until theta first falls below this, fitted on its own.
+pub const THETA_INITIAL: f64 = 0.2;
 /// Smallest T_b(t0) - T_bg for a run to enter the decay fit \[K\].
 pub const MIN_CONTRAST_K: f64 = 5.0;
 /// Emulsion porosity for u0 = u_bg / eps_mf (seed: 0.5).
@@ -215,12 +219,12 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
             .or_default()
             .push(r);
     }
-    let mut t4 = String::from("d_mm,flux,temperatures,decay_rate_1_s,decay_rate_se_pct,seed_decay_rate_1_s,seed_se_pct,difference_in_combined_sigma,d_b_m,h_b_eq26_W_m2K,h_b_eq26_se_W_m2K,h_b_seed_W_m2K,h_from_seed_rate_and_our_d_b_W_m2K,h_dh_eq27_W_m2K,h_dh_seed_W_m2K\n");
+    let mut t4 = String::from("d_mm,flux,temperatures,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct,seed_decay_rate_1_s,seed_se_pct,difference_in_combined_sigma,d_b_m,h_b_eq26_W_m2K,h_b_eq26_se_W_m2K,h_b_seed_W_m2K,h_from_seed_rate_and_our_d_b_W_m2K,h_dh_eq27_W_m2K,h_dh_seed_W_m2K\n");
     let _ = writeln!(
         md,
         "\n## Table 4: lumped decay rate A_b h_b / (rho V_b Cp) and h_b\n"
     );
-    let _ = writeln!(md, "| d (mm) | flux (kg/m2 s) | temperatures (K) | hotbed rate (1/s) | seed rate (1/s) | within seed ±? | d_b (m) | h_b Eq. 26 (W/m2 K) | seed h_b | h from seed rate, our d_b | h_DH Eq. 27 (2/pi) | seed h_DH |\n|---|---|---|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "| d (mm) | flux (kg/m2 s) | temperatures (K) | hotbed rate, whole decay (1/s) | hotbed rate, initial drop to theta = 0.2 (1/s) | seed rate (1/s) | within seed ±? (whole; initial) | d_b (m) | h_b Eq. 26 (W/m2 K) | seed h_b | h from seed rate, our d_b | h_DH Eq. 27 (2/pi) | seed h_DH |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     for ((d, flux), rs) in &groups {
         let with: Vec<(&RunData, DecaySeries)> = rs
             .iter()
@@ -231,6 +235,17 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         let Ok(fit) = fit_decay(&series, T0, DecayMethod::LogLinear) else {
             continue;
         };
+        // The initial drop alone: each series until theta first falls below THETA_INITIAL.
+        let mut early = Vec::new();
+        for s in &series {
+            if let Ok(p) = s.normalised(T0) {
+                early.extend(p.into_iter().take_while(|x| x.1 >= THETA_INITIAL));
+            }
+        }
+        let init = crate::analysis::fit::fit_decay_points(&early, DecayMethod::LogLinear).ok();
+        let (ik, ise) = init
+            .map(|f| (f.k, 100.0 * f.rel_se()))
+            .unwrap_or((f64::NAN, f64::NAN));
         let dbs: Vec<f64> = rs
             .iter()
             .filter_map(|r| plateau_diameter(r).map(|x| x.0))
@@ -272,21 +287,29 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         let h_seed_k = sk * rho * cp * db / 4.0;
         let _ = writeln!(
             t4,
-            "{d},{flux},{},{},{},{sk},{sp},{diff},{db},{h},{h_se},{sh},{h_seed_k},{dh},{sdh}",
+            "{d},{flux},{},{},{},{ik},{ise},{sk},{sp},{diff},{db},{h},{h_se},{sh},{h_seed_k},{dh},{sdh}",
             temps.join(" "),
             fit.k,
             100.0 * fit.rel_se()
         );
-        let within = if seed.is_none() {
-            "no seed value".to_string()
-        } else if (fit.k - sk).abs() <= sk * sp / 100.0 {
-            "yes".to_string()
-        } else {
-            format!("no ({diff:+.1} sigma)")
+        let verdict = |k: f64, k_se: f64| {
+            let sigma = (k_se.powi(2) + (sk * sp / 100.0).powi(2)).sqrt();
+            if seed.is_none() {
+                "no seed value".to_string()
+            } else if (k - sk).abs() <= sk * sp / 100.0 {
+                "yes".to_string()
+            } else {
+                format!("no ({:+.1} sigma)", (k - sk) / sigma)
+            }
         };
+        let within = format!(
+            "{}; {}",
+            verdict(fit.k, fit.k_se),
+            verdict(ik, ik * ise / 100.0)
+        );
         let _ = writeln!(
             md,
-            "| {d} | {flux} | {} | {:.2} ± {:.1} % | {sk} ± {sp} % | {within} | {db:.4} | {h:.0} ± {h_se:.0} | {sh:.1e} | {h_seed_k:.0} | {dh:.0} | {sdh:.1e} |",
+            "| {d} | {flux} | {} | {:.2} ± {:.1} % | {ik:.2} ± {ise:.1} % | {sk} ± {sp} % | {within} | {db:.4} | {h:.0} ± {h_se:.0} | {sh:.1e} | {h_seed_k:.0} | {dh:.0} | {sdh:.1e} |",
             temps.join(", "),
             fit.k,
             100.0 * fit.rel_se()
@@ -302,8 +325,19 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
             .iter()
             .flat_map(|s| s.points.iter().map(|p| p.0))
             .fold(0.0, f64::max);
+        if ik.is_finite() {
+            plot.push(Series::line(
+                &format!("initial drop: exp(-{ik:.2} tau)"),
+                (0..=50)
+                    .map(|i| {
+                        let tau = tau_max * i as f64 / 50.0;
+                        (tau, (-ik * tau).exp())
+                    })
+                    .collect(),
+            ));
+        }
         plot.push(Series::line(
-            &format!("exp(-{:.2} tau)", fit.k),
+            &format!("whole decay: exp(-{:.2} tau)", fit.k),
             (0..=50)
                 .map(|i| {
                     let tau = tau_max * i as f64 / 50.0;

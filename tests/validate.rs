@@ -91,13 +91,16 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
     assert!((rate - k).abs() <= 3.0 * se, "rate {rate} ± {se} vs {k}");
     assert!(se_pct > 0.0 && se_pct < 10.0, "{se_pct}");
     // The seed's value beside it, and the verdict against its ±.
-    assert_eq!(f[5], "10.51");
+    assert_eq!(f[7], "10.51");
+    // A pure exponential: the initial drop (theta >= 0.2) has the same rate.
+    let initial: f64 = f[5].parse().unwrap();
+    assert!((initial - k).abs() < 0.05 * k, "initial-drop rate {initial} vs {k}");
     assert!(
         text.contains("| 2 | 17.55 |") && text.contains("10.51 ± 2.5 %"),
         "{text}"
     );
     // h_b from Eq. 26 with V_b/A_b = d_b/4, and the seed's rate through our d_b.
-    let d_b: f64 = f[8].parse().unwrap();
+    let d_b: f64 = f[10].parse().unwrap();
     assert!((d_b - 0.066).abs() < 0.003, "{d_b}");
     // Tables 3, figures and data.
     let t3 = std::fs::read_to_string(out.join("table3.csv")).unwrap();
