@@ -29,6 +29,10 @@
 //! "dem.vtk_interval" = 0.0
 //! ```
 //!
+//! The system may also be an SSP 1.0 package (`hotbed cosim SYSTEM.ssp`, as `hotbed export SCENE
+//! --ssp` writes): its components, connections and parameter bindings, stopTime as `t_end`, and
+//! hotbed's annotation's step and scheme (see [`crate::ssp`]).
+//!
 //! Variables of every base type connect (output -> input of the same base type; Enumeration is
 //! Integer) and are recorded. A name is a variable (`x`, or one element `y[2]` of an array) or
 //! the base name of a block of consecutive value references (`porosity`, all its elements).
@@ -260,11 +264,101 @@ fn row(sys: &mut System, cols: &[Column], t: f64, csv: &mut String) -> Result<()
     Ok(())
 }
 
-/// Open, connect, parameterise and run a system file; returns the CSV path.
+/// Element-wise connections `a.y[k] -> b.u[k]` that together cover a whole output block and a
+/// whole input block, element for element in value-reference order, become one block link:
+/// the same values move, with one get and one set call per block instead of one per element
+/// (an SSD lists every element: 13 x cells connections for hotbed's units).
+fn merge_element_pairs(
+    units: &[Box<dyn CoSimUnit>],
+    pairs: Vec<(usize, String, usize, String)>,
+) -> Vec<(usize, String, usize, String)> {
+    use std::collections::HashMap;
+    let mut groups: HashMap<(usize, &str, usize, &str), Vec<usize>> = HashMap::new();
+    for (i, (a, f, b, t)) in pairs.iter().enumerate() {
+        let (bf, bt) = (base_name(f), base_name(t));
+        if bf != f.as_str() && bt != t.as_str() {
+            groups.entry((*a, bf, *b, bt)).or_default().push(i);
+        }
+    }
+    let mut merged_at: HashMap<usize, (usize, String, usize, String)> = HashMap::new();
+    let mut dropped = vec![false; pairs.len()];
+    for ((a, bf, b, bt), idx) in groups {
+        let (Some(of), Some(ot)) = (
+            resolve(units[a].description(), bf),
+            resolve(units[b].description(), bt),
+        ) else {
+            continue;
+        };
+        if of.len != idx.len() || ot.len != idx.len() || of.len < 2 {
+            continue;
+        }
+        let mut seen = vec![false; of.len];
+        let whole = idx.iter().all(|&i| {
+            let (_, f, _, t) = &pairs[i];
+            match (
+                resolve(units[a].description(), f),
+                resolve(units[b].description(), t),
+            ) {
+                (Some(x), Some(y)) if x.len == 1 && y.len == 1 => {
+                    let k = x.first_vr.wrapping_sub(of.first_vr) as usize;
+                    let ok = k < of.len
+                        && y.first_vr.wrapping_sub(ot.first_vr) as usize == k
+                        && !seen[k];
+                    if ok {
+                        seen[k] = true;
+                    }
+                    ok
+                }
+                _ => false,
+            }
+        });
+        if whole {
+            let first = idx.iter().copied().min().unwrap_or(0);
+            for &i in &idx {
+                dropped[i] = true;
+            }
+            merged_at.insert(first, (a, bf.to_string(), b, bt.to_string()));
+        }
+    }
+    let mut out = Vec::new();
+    for (i, p) in pairs.into_iter().enumerate() {
+        if let Some(m) = merged_at.remove(&i) {
+            out.push(m);
+        } else if !dropped[i] {
+            out.push(p);
+        }
+    }
+    out
+}
+
+/// Open, connect, parameterise and run a system file (`.toml`, or an SSP 1.0 package `.ssp`:
+/// see [`crate::ssp`]); returns the CSV path.
 pub fn run(path: &Path, out: &Path, scheme: Option<&str>) -> Result<PathBuf, String> {
     let file = path.display().to_string();
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("ssp"))
+    {
+        let (dir, ssd) = crate::ssp::open(path)?;
+        let spec = crate::ssp::system(&ssd, dir.path()).map_err(|e| format!("{file}: {e}"))?;
+        let r = run_system(&spec, dir.path(), &file, out, scheme);
+        drop(dir);
+        return r;
+    }
     let spec = load(path)?;
     let base = path.parent().unwrap_or(Path::new("."));
+    run_system(&spec, base, &file, out, scheme)
+}
+
+/// Run a system (from a file named `file`; unit paths relative to `base`).
+pub fn run_system(
+    spec: &SystemFile,
+    base: &Path,
+    file: &str,
+    out: &Path,
+    scheme: Option<&str>,
+) -> Result<PathBuf, String> {
+    let file = file.to_string();
     let list: Vec<(&str, PathBuf)> = spec
         .units
         .iter()
@@ -291,7 +385,13 @@ pub fn run(path: &Path, out: &Path, scheme: Option<&str>) -> Result<PathBuf, Str
                 tv.to_string(),
             ));
         }
-        Connections::from_pairs(&units, &pairs)
+        let merged = merge_element_pairs(&units, pairs);
+        log::debug!(
+            "{file}: {n} connections as {} links",
+            merged.len(),
+            n = spec.connections.len()
+        );
+        Connections::from_pairs(&units, &merged)
     }
     .map_err(|e| format!("{file}: {e}"))?;
     let mut sys = System { units, links };
@@ -306,7 +406,7 @@ pub fn run(path: &Path, out: &Path, scheme: Option<&str>) -> Result<PathBuf, Str
             .map_err(|e| format!("{file}: parameters.\"{key}\" = {value}: {e}"))?;
     }
     let name = scheme.unwrap_or(&spec.scheme);
-    let coupling = coupling(&spec, name);
+    let coupling = coupling(spec, name);
     let mut sch =
         scheme_from_name(name, &sys.units, &coupling).map_err(|e| format!("{file}: {e}"))?;
     sch.prepare(&mut sys).map_err(|e| format!("{file}: {e}"))?;

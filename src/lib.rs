@@ -23,6 +23,7 @@ pub mod report;
 pub mod run;
 pub mod checkpoint;
 pub mod scene;
+pub mod ssp;
 pub mod start_values;
 pub mod units;
 pub mod validate;

@@ -53,8 +53,12 @@ enum Command {
         scene: String,
         #[arg(long, default_value = "fmus")]
         out: PathBuf,
+        /// Also write SCENE.ssp (SSP 1.0: both FMUs, every connection, the parameters).
+        #[arg(long)]
+        ssp: bool,
     },
-    /// Co-simulate any FMI 2.0 co-simulation FMUs described by a system file (see `hotbed::cosim`).
+    /// Co-simulate any FMI 2.0 co-simulation FMUs described by a system file (.toml) or an
+    /// SSP 1.0 package (.ssp) (see `hotbed::cosim`).
     Cosim {
         system: PathBuf,
         #[arg(long, default_value = "out/cosim")]
@@ -215,10 +219,14 @@ fn main() -> ExitCode {
             println!("{summary}");
             Ok(())
         })(),
-        Command::Export { scene, out } => (|| {
+        Command::Export { scene, out, ssp } => (|| {
             let s = hotbed::presets::load(&scene).map_err(|e| e.to_string())?;
             let paths = hotbed::export::export_scene(&s, &out).map_err(|e| e.to_string())?;
-            for p in paths {
+            for p in &paths {
+                println!("wrote {}", p.display());
+            }
+            if ssp {
+                let p = hotbed::ssp::export_scene_ssp(&s, &paths, &out)?;
                 println!("wrote {}", p.display());
             }
             Ok(())

@@ -121,7 +121,7 @@ pub fn extract_with_limits(
 }
 
 /// `name` as a relative path with only normal components, or None.
-fn safe_relative(name: &str) -> Option<PathBuf> {
+pub fn safe_relative(name: &str) -> Option<PathBuf> {
     if name.starts_with('/') || name.starts_with('\\') || name.contains('\0') {
         return None;
     }
