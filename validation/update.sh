@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Copy the small result files of a campaign's runs into validation/runs (series, summary,
+# snapshot PNGs; no VTK, no checkpoints) and regenerate the tables and figures.
+#   bash validation/update.sh [CAMPAIGN_DIR]     (default ~/.cache/hotbed/campaign)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+CAMP=${1:-$HOME/.cache/hotbed/campaign}
+for d in "$CAMP"/scene_b_*; do
+  [ -f "$d/series.csv" ] || continue
+  n=$(basename "$d"); mkdir -p "validation/runs/$n"
+  cp "$d/series.csv" "validation/runs/$n/"
+  for f in summary.json porosity_snapshots.png gas_temperature_snapshots.png \
+           particle_temperature_snapshots.png gas_velocity_snapshots.png; do
+    [ -f "$d/$f" ] && cp "$d/$f" "validation/runs/$n/"
+  done
+done
+[ -f "$CAMP/campaign.json" ] && cp "$CAMP/campaign.json" validation/runs/
+./target/release/hotbed validate validation/runs --out validation
