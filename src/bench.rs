@@ -171,3 +171,50 @@ pub fn coupling_study(scene: &str, t_end: f64) -> Result<(), String> {
     println!("errors: relative L2 over cells of (T_gas - T_init) and of porosity, at t_end");
     Ok(())
 }
+
+/// `hotbed bench iterations`: coupling iterations per macro step of the iterative scheme with
+/// each interface update (constant, Aitken, IQN-ILS without and with reuse of past steps) on
+/// the same scene, run in process, side by side.
+pub fn iterations(scene: &str, t_end: f64, tolerance: f64) -> Result<(), String> {
+    let base = crate::presets::load(scene).map_err(|e| e.to_string())?;
+    println!(
+        "iterative coupling on `{}` to t = {t_end} s, h = {} s, tolerance {tolerance:e} (scaled rms residual), at most 50 iterations",
+        base.name,
+        base.macro_step()
+    );
+    println!(
+        "{:<28} {:>10} {:>6} {:>10} {:>9}",
+        "interface update", "mean iters", "max", "unit steps", "time [s]"
+    );
+    for (label, relax, omega, reuse) in [
+        ("constant 0.5", "constant", 0.5, 0),
+        ("aitken (start 0.5)", "aitken", 0.5, 0),
+        ("iqn_ils, no reuse", "iqn_ils", 0.5, 0),
+        ("iqn_ils, reuse 8 steps", "iqn_ils", 0.5, 8),
+    ] {
+        let mut s = base.clone();
+        s.coupling.relaxation = relax.into();
+        s.coupling.omega = omega;
+        s.coupling.reuse = reuse;
+        s.coupling.tolerance = tolerance;
+        s.coupling.max_iterations = 50;
+        let mut o = opts("hotbed-bench-iterations", true, t_end);
+        o.scheme = Some("iterative".into());
+        match run_scene(&s, &o) {
+            Ok(run) => {
+                let it = &run.coupling_iterations;
+                let mean = it.iter().sum::<usize>() as f64 / it.len().max(1) as f64;
+                println!(
+                    "{:<28} {:>10.2} {:>6} {:>10} {:>9.2}",
+                    label,
+                    mean,
+                    it.iter().max().unwrap_or(&0),
+                    it.iter().sum::<usize>() * 2,
+                    run.wall_seconds
+                );
+            }
+            Err(e) => println!("{label:<28} failed: {e}"),
+        }
+    }
+    Ok(())
+}

@@ -144,6 +144,14 @@ enum Bench {
         #[arg(long, default_value_t = 0.02)]
         t_end: f64,
     },
+    /// Iterations per macro step of the iterative scheme: constant, Aitken and IQN-ILS side by side.
+    Iterations {
+        scene: Option<String>,
+        #[arg(long, default_value_t = 0.005)]
+        t_end: f64,
+        #[arg(long, default_value_t = 1e-8)]
+        tolerance: f64,
+    },
     /// Coupling study: each scheme's error at several macro steps against a tight reference.
     Coupling {
         scene: Option<String>,
@@ -300,6 +308,11 @@ fn main() -> ExitCode {
             Bench::Overhead { scene, t_end } => {
                 hotbed::bench::overhead(scene.as_deref().unwrap_or("default"), t_end)
             }
+            Bench::Iterations {
+                scene,
+                t_end,
+                tolerance,
+            } => hotbed::bench::iterations(scene.as_deref().unwrap_or("default"), t_end, tolerance),
             Bench::Coupling { scene, t_end } => {
                 hotbed::bench::coupling_study(scene.as_deref().unwrap_or("default"), t_end)
             }

@@ -388,7 +388,8 @@ pub struct Coupling {
     /// Macro (communication) step \[s\]; a whole multiple of dt_fluid.
     #[serde(default, deserialize_with = "u::opt::time")]
     pub macro_step: Option<f64>,
-    /// Iterative coupling: relaxation ("constant" or "aitken"), factor, tolerance, iteration limit.
+    /// Iterative coupling: relaxation ("constant", "aitken" or "iqn_ils"), factor, tolerance,
+    /// iteration limit.
     #[serde(default = "relax_default")]
     pub relaxation: String,
     #[serde(default = "omega_default")]
@@ -400,6 +401,13 @@ pub struct Coupling {
     /// Extrapolate inputs linearly from the last two exchanges.
     #[serde(default)]
     pub extrapolate: bool,
+    /// IQN-ILS (`relaxation = "iqn_ils"`): past macro steps whose secant columns are reused.
+    #[serde(default = "reuse_default")]
+    pub reuse: usize,
+}
+
+fn reuse_default() -> usize {
+    8
 }
 
 fn scheme_default() -> String {
@@ -428,6 +436,7 @@ impl Default for Coupling {
             tolerance: ctol_default(),
             max_iterations: iter_default(),
             extrapolate: false,
+            reuse: reuse_default(),
         }
     }
 }
@@ -553,7 +562,7 @@ pub const SCHEMES: [&str; 5] = [
     "iterative",
 ];
 /// Relaxations of the iterative scheme.
-pub const RELAXATIONS: [&str; 2] = ["constant", "aitken"];
+pub const RELAXATIONS: [&str; 3] = ["constant", "aitken", "iqn_ils"];
 
 /// Most DEM steps per fluid step (the seed uses 10): more makes one communication step run
 /// for ever.
@@ -990,6 +999,13 @@ impl Check<'_> {
             "the relaxation factor lies in (0, 1]",
         )?;
         self.positive("coupling.tolerance", c.tolerance)?;
+        if c.reuse > 1000 {
+            self.bad(
+                "coupling.reuse",
+                c.reuse,
+                "reuse at most 1000 past macro steps",
+            )?;
+        }
         if c.max_iterations == 0 || c.max_iterations > 10_000 {
             self.bad(
                 "coupling.max_iterations",

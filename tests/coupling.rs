@@ -202,3 +202,44 @@ fn a_failing_unit_stops_the_run_cleanly_and_it_resumes() {
     );
     assert_eq!(resumed.last.unwrap().t_gas, clean.last.unwrap().t_gas);
 }
+
+/// IQN-ILS converges to the same coupled solution as Aitken relaxation: both iterate every
+/// macro step to a scaled residual of 1e-9, so their fields at the end agree to well below the
+/// change one macro step makes (1e-6 relative), and it needs fewer iterations (measured with
+/// `hotbed bench iterations tests/fixtures/tiny.toml`: 6.9 with reuse, 12.8 for Aitken).
+#[test]
+fn iqn_ils_converges_to_the_aitken_solution_in_fewer_iterations() {
+    let mut scene = common::tiny();
+    scene.coupling.tolerance = 1e-9;
+    scene.coupling.max_iterations = 50;
+    let run = |relax: &str| {
+        let mut s = scene.clone();
+        s.coupling.relaxation = relax.into();
+        let mut o = opts("iterative", true);
+        o.out_dir = Some(
+            std::env::temp_dir().join(format!("hotbed-coupling-{}-{relax}", std::process::id())),
+        );
+        run_scene(&s, &o).unwrap_or_else(|e| panic!("{relax}: {e}"))
+    };
+    let (a, q) = (run("aitken"), run("iqn_ils"));
+    let (fa, fq) = (a.last.unwrap(), q.last.unwrap());
+    let rel = |x: &[f64], y: &[f64]| {
+        let d: f64 = x.iter().zip(y).map(|(p, q)| (p - q).powi(2)).sum::<f64>();
+        let n: f64 = y.iter().map(|q| q * q).sum::<f64>();
+        (d / n).sqrt()
+    };
+    assert!(
+        rel(&fq.t_gas, &fa.t_gas) < 1e-6,
+        "{}",
+        rel(&fq.t_gas, &fa.t_gas)
+    );
+    assert!(rel(&fq.porosity, &fa.porosity) < 1e-6);
+    // Neither hit the iteration limit.
+    assert!(a.coupling_iterations.iter().all(|&k| k < 50));
+    assert!(q.coupling_iterations.iter().all(|&k| k < 50));
+    let (ia, iq): (usize, usize) = (
+        a.coupling_iterations.iter().sum(),
+        q.coupling_iterations.iter().sum(),
+    );
+    assert!(iq < ia, "IQN-ILS {iq} iterations, Aitken {ia}");
+}

@@ -1,5 +1,5 @@
 //! Iterative (implicit) coupling with rollback through saved FMU states and constant or Aitken
-//! relaxation of the interface values.
+//! relaxation, or IQN-ILS quasi-Newton updates ([`super::iqn_ils`]), of the interface values.
 
 use super::{step, Scheme, StepReport, System};
 use crate::master::coupling::Discrete;
@@ -12,6 +12,12 @@ pub enum Relaxation {
     Constant(f64),
     /// Aitken's dynamic relaxation, starting from (and bounded by) the given factor.
     Aitken(f64),
+    /// IQN-ILS: quasi-Newton from least squares over the secant columns of this step and of
+    /// `reuse` past steps; `omega` relaxes the very first update.
+    IqnIls {
+        omega: f64,
+        reuse: usize,
+    },
 }
 
 /// Iterative (implicit) coupling: each macro step is repeated from saved states
@@ -23,6 +29,8 @@ pub struct Iterative {
     /// Residual history of the last step (logged).
     pub history: Vec<f64>,
     prepared: bool,
+    /// IQN-ILS columns (scheme workspace, kept across macro steps).
+    qn: Option<super::iqn_ils::IqnIls>,
 }
 
 impl Iterative {
@@ -33,6 +41,12 @@ impl Iterative {
             max_iterations: max_iterations.max(1),
             history: Vec::new(),
             prepared: false,
+            qn: match relaxation {
+                Relaxation::IqnIls { omega, reuse } => {
+                    Some(super::iqn_ils::IqnIls::new(omega, reuse))
+                }
+                _ => None,
+            },
         }
     }
 }
@@ -52,6 +66,9 @@ impl Scheme for Iterative {
         match self.relaxation {
             Relaxation::Constant(w) => format!("iterative(constant {w})"),
             Relaxation::Aitken(w) => format!("iterative(aitken {w})"),
+            Relaxation::IqnIls { omega, reuse } => {
+                format!("iterative(iqn_ils {omega}, reuse {reuse})")
+            }
         }
     }
     /// FMI 2.0 §4.3.1 / §2.1.8: rolling back needs fmi2GetFMUstate / fmi2SetFMUstate, so every
@@ -98,7 +115,12 @@ impl Scheme for Iterative {
         let mut r_prev: Option<Vec<Vec<f64>>> = None;
         let mut omega = match self.relaxation {
             Relaxation::Constant(w) | Relaxation::Aitken(w) => w,
+            Relaxation::IqnIls { omega, .. } => omega,
         };
+        if let Some(qn) = self.qn.as_mut() {
+            qn.begin_step();
+        }
+        let mut qn = self.qn.take();
         self.history.clear();
         let mut report = StepReport::default();
         let result = (|| {
@@ -159,15 +181,37 @@ impl Scheme for Iterative {
                     }
                     omega = omega.min(1.0);
                 }
-                for ((xv, rv), sc) in x.iter_mut().zip(&r).zip(&scales) {
-                    for (xi, ri) in xv.iter_mut().zip(rv) {
-                        *xi += omega * ri * sc;
+                if let Some(qn) = qn.as_mut() {
+                    // Flat vectors over the Real links; the residual weights are 1/scale.
+                    let mut flat_x = Vec::new();
+                    let mut flat_y = Vec::new();
+                    let mut w = Vec::new();
+                    for ((xv, rv), sc) in x.iter().zip(&r).zip(&scales) {
+                        for (xi, ri) in xv.iter().zip(rv) {
+                            flat_x.push(*xi);
+                            flat_y.push(xi + ri * sc);
+                            w.push(1.0 / sc);
+                        }
+                    }
+                    let next = qn.update(&flat_x, &flat_y, &w);
+                    let mut it = next.into_iter();
+                    for xv in x.iter_mut() {
+                        for xi in xv.iter_mut() {
+                            *xi = it.next().unwrap_or(*xi);
+                        }
+                    }
+                } else {
+                    for ((xv, rv), sc) in x.iter_mut().zip(&r).zip(&scales) {
+                        for (xi, ri) in xv.iter_mut().zip(rv) {
+                            *xi += omega * ri * sc;
+                        }
                     }
                 }
                 r_prev = Some(r);
             }
             Ok::<(), MasterError>(())
         })();
+        self.qn = qn;
         for (u, s) in sys.units.iter_mut().zip(saved) {
             u.free_state(s);
         }

@@ -3,6 +3,7 @@
 //! one new file and one line in [`scheme_from_name`].
 
 mod gauss_seidel;
+pub mod iqn_ils;
 mod iterative;
 mod jacobi;
 
@@ -76,9 +77,13 @@ pub fn scheme_from_name(
             let relax = match c.relaxation.as_str() {
                 "constant" => Relaxation::Constant(c.omega),
                 "aitken" => Relaxation::Aitken(c.omega),
+                "iqn_ils" => Relaxation::IqnIls {
+                    omega: c.omega,
+                    reuse: c.reuse,
+                },
                 other => {
                     return Err(MasterError::Connection(format!(
-                        "coupling.relaxation = \"{other}\": use \"constant\" or \"aitken\""
+                        "coupling.relaxation = \"{other}\": use \"constant\", \"aitken\" or \"iqn_ils\""
                     )))
                 }
             };
