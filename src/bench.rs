@@ -1,5 +1,7 @@
 //! `hotbed bench ...`: benchmarks that print figures (nothing here is asserted).
 
+pub mod stability;
+
 use crate::run::{run_scene, Frame, RunOptions};
 
 /// `hotbed bench gas`: time per fluid step and ICCG iterations per solve.

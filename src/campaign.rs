@@ -209,7 +209,8 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
                 eprintln!("campaign: {}: failed: {e}", r.name);
             }
         }
-        states[k].macro_steps_planned = (scene.time.t_end / scene.macro_step()).round() as u64;
+        states[k].macro_steps_planned =
+            crate::run::macro_steps(scene.time.t_end, scene.macro_step()) as u64;
         write_state(&opts.out, &states);
         if stop.is_some() {
             break;

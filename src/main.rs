@@ -144,6 +144,15 @@ enum Bench {
         #[arg(long, default_value_t = 0.02)]
         t_end: f64,
     },
+    /// Stability map: stable / failed runs over macro step, jet velocity and DEM step (as a
+    /// fraction of the contact time) for every scheme, each failure classed (CSV + PNG).
+    Stability {
+        scene: Option<String>,
+        #[arg(long, default_value_t = 0.005)]
+        t_end: f64,
+        #[arg(long, default_value = "out/stability")]
+        out: PathBuf,
+    },
     /// Iterations per macro step of the iterative scheme: constant, Aitken and IQN-ILS side by side.
     Iterations {
         scene: Option<String>,
@@ -307,6 +316,10 @@ fn main() -> ExitCode {
             ),
             Bench::Overhead { scene, t_end } => {
                 hotbed::bench::overhead(scene.as_deref().unwrap_or("default"), t_end)
+            }
+            Bench::Stability { scene, t_end, out } => {
+                hotbed::bench::stability::map(scene.as_deref().unwrap_or("default"), t_end, &out)
+                    .map(|p| println!("wrote {}", p.display()))
             }
             Bench::Iterations {
                 scene,

@@ -516,3 +516,133 @@ pub fn line_plot_png(
     tryd!(path, root.present());
     Ok(LINE_PLOT_SIZE)
 }
+
+/// One panel of a [`category_map_png`]: `cells[iy][ix]` indexes `categories`.
+pub struct CategoryPanel {
+    pub title: String,
+    pub cells: Vec<Vec<usize>>,
+}
+
+/// A grid of panels (rows of [`CategoryPanel`]), each a map of categories over two discrete
+/// axes, with the axes' tick labels, the category names (a legend with their colours) and a title.
+pub struct CategoryMap<'a> {
+    pub panels: &'a [Vec<CategoryPanel>],
+    pub x_ticks: &'a [String],
+    pub y_ticks: &'a [String],
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub categories: &'a [String],
+    pub title: &'a str,
+}
+
+/// Draw a [`CategoryMap`] (a stability map). Returns (width, height) in pixels.
+pub fn category_map_png(path: &Path, map: &CategoryMap) -> Result<(u32, u32), PlotError> {
+    let CategoryMap {
+        panels,
+        x_ticks,
+        y_ticks,
+        x_label,
+        y_label,
+        categories,
+        title,
+    } = *map;
+    const C: [RGBColor; 8] = [
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+    ];
+    let rows = panels.len();
+    let cols = panels.iter().map(|r| r.len()).max().unwrap_or(0);
+    if rows == 0 || cols == 0 {
+        return Err(PlotError::Empty("no panels"));
+    }
+    ensure_font()?;
+    let (pw, ph) = (300u32, 260u32);
+    let legend_h = 30 * categories.len().div_ceil(3) as u32 + 10;
+    let size = (pw * cols as u32, ph * rows as u32 + TITLE_H + legend_h);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    tryd!(path, root.fill(&WHITE));
+    let body = tryd!(path, root.titled(title, (FAMILY, 20)));
+    let (grid_area, legend) = body.split_vertically(ph * rows as u32);
+    let areas = grid_area.split_evenly((rows, cols));
+    let (nx, ny) = (x_ticks.len(), y_ticks.len());
+    for (r, row) in panels.iter().enumerate() {
+        for (c, p) in row.iter().enumerate() {
+            let area = &areas[r * cols + c];
+            let mut chart = tryd!(
+                path,
+                ChartBuilder::on(area)
+                    .caption(&p.title, (FAMILY, 14))
+                    .margin(6)
+                    .x_label_area_size(34)
+                    .y_label_area_size(44)
+                    .build_cartesian_2d(-0.5..nx as f64 - 0.5, -0.5..ny as f64 - 0.5)
+            );
+            tryd!(
+                path,
+                chart.draw_series(p.cells.iter().enumerate().flat_map(|(iy, line)| {
+                    line.iter().enumerate().map(move |(ix, &k)| {
+                        Rectangle::new(
+                            [
+                                (ix as f64 - 0.46, iy as f64 - 0.46),
+                                (ix as f64 + 0.46, iy as f64 + 0.46),
+                            ],
+                            C[k % C.len()].filled(),
+                        )
+                    })
+                }))
+            );
+            tryd!(
+                path,
+                chart
+                    .configure_mesh()
+                    .disable_mesh()
+                    .x_labels(nx)
+                    .y_labels(ny)
+                    .x_label_formatter(&|v| {
+                        let i = v.round();
+                        if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < nx {
+                            x_ticks[i as usize].clone()
+                        } else {
+                            String::new()
+                        }
+                    })
+                    .y_label_formatter(&|v| {
+                        let i = v.round();
+                        if (v - i).abs() < 1e-6 && i >= 0.0 && (i as usize) < ny {
+                            y_ticks[i as usize].clone()
+                        } else {
+                            String::new()
+                        }
+                    })
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .label_style((FAMILY, 11))
+                    .axis_desc_style((FAMILY, 12))
+                    .draw()
+            );
+        }
+    }
+    // Legend: three categories a line.
+    let lines = legend.split_evenly((categories.len().div_ceil(3).max(1), 3));
+    for (k, (name, area)) in categories.iter().zip(lines.iter()).enumerate() {
+        tryd!(
+            path,
+            area.draw(&Rectangle::new(
+                [(10, 8), (28, 24)],
+                C[k % C.len()].filled()
+            ))
+        );
+        tryd!(
+            path,
+            area.draw(&Text::new(name.clone(), (34, 9), (FAMILY, 13).into_font()))
+        );
+    }
+    tryd!(path, root.present());
+    Ok(size)
+}

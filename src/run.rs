@@ -271,7 +271,11 @@ pub fn run_units(
     }
     let mut scheme = scheme_from_name(&scene.coupling.scheme, &sys.units, &scene.coupling)?;
     let h = scene.macro_step();
-    let n_steps = (scene.time.t_end / h).round() as usize;
+    let n_steps = macro_steps(scene.time.t_end, h);
+    let t_end = scene.time.t_end;
+    // Time at the end of macro step n: n h, the last one shortened to end at t_end (never a
+    // step past the stopTime given to the units).
+    let time_at = |n: usize| (n as f64 * h).min(t_end);
     let ck_root = out.join(crate::checkpoint::DIR);
     let mut rec = Record::default();
     let mut probe = Probe::new(&sys, grid, crate::report::nozzle_exit(&scene))?;
@@ -333,7 +337,7 @@ pub fn run_units(
     let mut snapshot_times: Vec<f64> = scene.output.snapshot_times.clone();
     snapshot_times.sort_by(f64::total_cmp);
     // Snapshots a resumed run already has.
-    snapshot_times.retain(|&ts| ts > n_first as f64 * h + 0.5 * h);
+    snapshot_times.retain(|&ts| ts > time_at(n_first) + 0.5 * h);
     let checkpoints = !opts.no_checkpoints;
     let interval = opts
         .checkpoint_interval
@@ -353,8 +357,9 @@ pub fn run_units(
         ck.write(&scene, h, &mut sys, &mut rec, 0);
     }
     for n in n_first..n_steps {
-        let t = n as f64 * h;
-        match scheme.advance(&mut sys, t, h) {
+        let t = time_at(n);
+        let h_n = time_at(n + 1) - t;
+        match scheme.advance(&mut sys, t, h_n) {
             Ok(r) => rec.coupling_iterations.push(r.iterations),
             Err(e) => {
                 bar.abandon();
@@ -365,7 +370,7 @@ pub fn run_units(
                 let newest = crate::checkpoint::list(&ck.root)
                     .into_iter()
                     .max()
-                    .map(|(k, _)| k as f64 * h);
+                    .map(|(k, _)| time_at(k as usize));
                 return Err(RunError::Stopped {
                     time: t,
                     out: out.display().to_string(),
@@ -380,7 +385,7 @@ pub fn run_units(
                 });
             }
         }
-        let t1 = (n + 1) as f64 * h;
+        let t1 = time_at(n + 1);
         rec.steps = n + 1;
         if (n + 1) % series_every == 0 || n + 1 == n_steps {
             let row = probe.row(&mut sys, t1)?;
@@ -428,7 +433,7 @@ pub fn run_units(
     }
     rec.wall_seconds = master0.wall_seconds + start.elapsed().as_secs_f64();
     rec.cpu_seconds = master0.cpu_seconds + cpu_seconds() - cpu0;
-    rec.last = Some(probe.frame(&mut sys, n_steps as f64 * h)?);
+    rec.last = Some(probe.frame(&mut sys, time_at(n_steps))?);
     for u in sys.units.iter_mut() {
         u.terminate()?;
     }
@@ -441,6 +446,17 @@ pub fn run_units(
         )));
     }
     Ok(rec)
+}
+
+/// Macro steps of a run to `t_end` with step `h`: whole steps, and one shortened last step
+/// when `t_end` is not a whole multiple of `h` (to round-off).
+pub fn macro_steps(t_end: f64, h: f64) -> usize {
+    let r = t_end / h;
+    if (r - r.round()).abs() <= 1e-9 * r.max(1.0) {
+        r.round().max(1.0) as usize
+    } else {
+        r.ceil() as usize
+    }
 }
 
 /// The particle count a unit reports (`n_particles`, Integer or Real), for progress figures.
@@ -539,7 +555,7 @@ impl Checkpointer {
         let result = states.map_err(|e| e.to_string()).and_then(|units| {
             let master = crate::checkpoint::MasterState {
                 step: step as u64,
-                time: step as f64 * h,
+                time: (step as f64 * h).min(scene.time.t_end),
                 links: crate::checkpoint::link_states(&sys.links),
                 frames: rec.frames.clone(),
                 coupling_iterations: rec.coupling_iterations.iter().map(|&k| k as u32).collect(),
@@ -862,7 +878,7 @@ pub fn write_outputs(
     let mut summary = crate::report::summary(scene, rec);
     summary["run"] = serde_json::json!({
         "macro_steps_done": rec.steps,
-        "macro_steps_planned": (scene.time.t_end / scene.macro_step()).round() as usize,
+        "macro_steps_planned": macro_steps(scene.time.t_end, scene.macro_step()),
         "resumed_from_step": rec.resumed_from_step,
         "invocations": rec.invocations,
         "checkpoints_written": rec.checkpoints_written,

@@ -243,3 +243,20 @@ fn iqn_ils_converges_to_the_aitken_solution_in_fewer_iterations() {
     );
     assert!(iq < ia, "IQN-ILS {iq} iterations, Aitken {ia}");
 }
+
+/// FMI 2.0 §4.2.4 (fmi2DoStep, stopTime of fmi2SetupExperiment): a t_end that is not a whole
+/// multiple of the macro step ends with one shortened step, exactly at t_end, never past it.
+#[test]
+fn the_last_macro_step_is_shortened_to_end_at_t_end() {
+    let scene = common::tiny();
+    for (scheme, in_process) in [("gauss_seidel_dem_first", false), ("jacobi", true)] {
+        let mut o = opts(scheme, in_process);
+        o.t_end = Some(5e-3);
+        o.macro_step = Some(4e-4); // 12.5 steps
+        let rec = run_scene(&scene, &o).unwrap_or_else(|e| panic!("{scheme}: {e}"));
+        assert_eq!(rec.steps, 13, "{scheme}");
+        assert_eq!(rec.rows.last().unwrap().t, 5e-3, "{scheme}");
+        assert_eq!(hotbed::run::macro_steps(5e-3, 4e-4), 13);
+        assert_eq!(hotbed::run::macro_steps(5e-3, 2.5e-5), 200);
+    }
+}
