@@ -415,6 +415,8 @@ pub fn run_system(
         u.enter_init().map_err(|e| e.to_string())?;
         u.exit_init().map_err(|e| e.to_string())?;
     }
+    // Units sharing a declared gas property (hotbed's gas and DEM) must agree on it.
+    crate::interface::check_shared(&mut sys.units).map_err(|e| format!("{file}: {e}"))?;
     let cols = columns(&file, &sys.units, &spec.record)?;
     let mut csv = String::from("t");
     for c in &cols {

@@ -14,6 +14,7 @@ pub mod dem;
 pub mod export;
 pub mod gas;
 pub mod grid;
+pub mod interface;
 pub mod interrupt;
 pub mod master;
 pub mod plot;

@@ -956,7 +956,8 @@ mod tests {
     fn a_parameter_set_from_an_ssv_file_with_a_prefix() {
         let xml = sample().to_xml().replacen(
             "<ssd:ParameterBinding>",
-            "<ssd:ParameterBinding source=\"resources/p.ssv\" prefix=\"a.\"/><ssd:ParameterBinding>",
+            "<ssd:ParameterBinding source=\"resources/p.ssv\" prefix=\"a.\"/>\
+             <ssd:ParameterBinding>",
             1,
         );
         let ssv = format!(

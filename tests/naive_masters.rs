@@ -208,10 +208,10 @@ fn cofmupy(py: &str, gas: &Path, dem: &Path, method: &str) -> (Vec<f64>, usize, 
 
 /// cofmupy 1.0 over the exported FMUs, Jacobi and Gauss-Seidel, from the start values
 /// (FMI 2.0 §2.2.7) with every cell a connection (832 on the tiny grid): the gas's pressure
-/// drop equals hotbed's own Jacobi / Gauss-Seidel gas-first series bit for bit, peaks well
-/// below 5 kPa during the start-up transient and settles within a factor 2 of the bed weight
-/// per area. With the porosity-1 starts of FMUs without `start_inputs.bin` the same Jacobi
-/// loop sees the whole bed appear in one step and the pressure drop jumps above 10 kPa.
+/// drop equals hotbed's own Jacobi / Gauss-Seidel (in cofmupy's order) series bit for bit,
+/// peaks well below 5 kPa during the start-up transient and settles within a factor 2 of the
+/// bed weight per area. With the porosity-1 starts of FMUs without `start_inputs.bin` the same
+/// Jacobi loop sees the whole bed appear in one step and the pressure drop jumps above 10 kPa.
 #[test]
 fn cofmupy_jacobi_and_gauss_seidel_step_a_sane_bed_from_start_values() {
     let Some(py) = common::cofmupy_python() else {
@@ -222,20 +222,24 @@ fn cofmupy_jacobi_and_gauss_seidel_step_a_sane_bed_from_start_values() {
         let mut u = open(gas, dem);
         bed_weight_pa(n_particles(u[1].as_mut()))
     };
-    for (method, ours) in [
-        ("jacobi", "jacobi"),
-        ("gauss_seidel", "gauss_seidel_gas_first"),
-    ] {
+    for method in ["jacobi", "gauss_seidel"] {
         let (dp, n_conn, seq) = cofmupy(&py, gas, dem, method);
         let cells = common::tiny().domain.grid().cells();
         assert_eq!(n_conn, 13 * cells);
-        assert_eq!(seq, r#"[["gas","dem"]]"#, "one loop, gas first");
+        // One loop of both units; cofmupy's graph engine orders it differently from run to
+        // run (Python's string hashing), which matters for Gauss-Seidel only.
+        let ours = match (method, seq.as_str()) {
+            ("jacobi", r#"[["gas","dem"]]"# | r#"[["dem","gas"]]"#) => "jacobi",
+            (_, r#"[["gas","dem"]]"#) => "gauss_seidel_gas_first",
+            (_, r#"[["dem","gas"]]"#) => "gauss_seidel_dem_first",
+            _ => panic!("cofmupy sequence {seq}: expected one loop of gas and dem"),
+        };
         let max = dp.iter().fold(0.0f64, |m, x| m.max(x.abs()));
         let tail = &dp[STEPS - 40..];
         let mean = tail.iter().sum::<f64>() / tail.len() as f64;
         println!(
-            "cofmupy {method}: max |dp| {max:.0} Pa, mean of the last 40 steps {mean:.1} Pa, \
-             bed weight {weight:.1} Pa"
+            "cofmupy {method} ({seq}, as hotbed {ours}): max |dp| {max:.0} Pa, mean of the \
+             last 40 steps {mean:.1} Pa, bed weight {weight:.1} Pa"
         );
         assert!(max < 5e3, "{method}: pressure drop peaks at {max} Pa");
         assert!(

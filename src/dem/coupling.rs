@@ -208,17 +208,30 @@ impl GasFields {
         }
     }
 
-    /// NaN, or a negative density or temperature => the field name and the cell.
-    pub fn validate(&self, grid: &Grid) -> Result<(), String> {
-        let named: [(&str, &Vec<f64>); 6] = [
+    /// The blocks with their FMI names, in [`crate::interface::GAS_TO_DEM`] order (tested).
+    pub fn fields(&self) -> [(&'static str, &Vec<f64>); 6] {
+        [
             ("u_gas_x", &self.u[0]),
             ("u_gas_y", &self.u[1]),
             ("u_gas_z", &self.u[2]),
             ("p_gas", &self.p),
             ("T_gas", &self.t),
             ("rho_gas", &self.rho),
-        ];
-        for (name, f) in named {
+        ]
+    }
+    /// Block `k` in [`Self::fields`] order.
+    pub fn field_mut(&mut self, k: usize) -> &mut Vec<f64> {
+        match k {
+            0..=2 => &mut self.u[k],
+            3 => &mut self.p,
+            4 => &mut self.t,
+            _ => &mut self.rho,
+        }
+    }
+
+    /// NaN, or a negative density or temperature => the field name and the cell.
+    pub fn validate(&self, grid: &Grid) -> Result<(), String> {
+        for (name, f) in self.fields() {
             if f.len() != grid.cells() {
                 return Err(format!(
                     "input {name}: {} values for {} cells",
@@ -246,29 +259,6 @@ impl GasFields {
     }
 }
 
-/// The DEM's output fields on the grid (grid order).
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct CouplingFields {
-    /// Gas volume fraction eps \[-\].
-    pub porosity: Vec<f64>,
-    /// beta \[kg/(m3 s)\].
-    pub beta: Vec<f64>,
-    /// alpha \[N/m3\] per axis.
-    pub alpha: [Vec<f64>; 3],
-    /// heat_source \[W/m3\].
-    pub heat_source: Vec<f64>,
-    /// heat_coeff \[W/(m3 K)\].
-    pub heat_coeff: Vec<f64>,
-}
-
-impl CouplingFields {
-    pub fn zeros(cells: usize) -> CouplingFields {
-        CouplingFields {
-            porosity: vec![1.0; cells],
-            beta: vec![0.0; cells],
-            alpha: std::array::from_fn(|_| vec![0.0; cells]),
-            heat_source: vec![0.0; cells],
-            heat_coeff: vec![0.0; cells],
-        }
-    }
-}
+/// The DEM's output fields on the grid (grid order): the gas unit's coupling inputs, one type
+/// ([`crate::interface::DEM_TO_GAS`]).
+pub use crate::gas::Coupling as CouplingFields;

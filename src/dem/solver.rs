@@ -919,7 +919,7 @@ impl DemSolver {
         let _ = self.interpolate_gas(gas);
         let g = self.kernel.grid;
         let vc = g.cell_volume();
-        let mut out = CouplingFields::zeros(g.cells());
+        let mut out = CouplingFields::empty(g.cells());
         out.porosity = self.stencils.porosity.clone();
         let p = &self.particles;
         let n = p.len();

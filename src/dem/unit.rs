@@ -26,6 +26,7 @@ use super::coupling::{CouplingFields, GasFields};
 use super::linear_spring::LinearSpringDashpot;
 use super::solver::DemSolver;
 use super::vtk::write_vtk;
+use crate::interface::{self, Start, DEM_TO_GAS, GAS_TO_DEM, SHARED};
 use crate::scene::{FluidModel, Scene};
 use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, VarType, Variability};
 use serde::{Deserialize, Serialize};
@@ -34,30 +35,21 @@ use std::path::{Path, PathBuf};
 /// Universal gas constant \[J/(mol K)\].
 const R_GAS: f64 = 8.314_462_618;
 
-// Variable indices in the table (declaration order).
-const U_X: usize = 0;
-const P_GAS: usize = 3;
-const T_GAS: usize = 4;
-const RHO_GAS: usize = 5;
-const POROSITY: usize = 6;
-const BETA: usize = 7;
-const ALPHA_X: usize = 8;
-const HEAT_SOURCE: usize = 11;
-const HEAT_COEFF: usize = 12;
-const N_PARTICLES: usize = 13;
-const KINETIC: usize = 14;
-const MEAN_T: usize = 15;
-const ENTHALPY: usize = 16;
-const MAX_OVERLAP: usize = 17;
-const PARAM0: usize = 18;
+// Variable indices in the table (declaration order): the coupling blocks of
+// crate::interface (inputs GAS_TO_DEM, outputs DEM_TO_GAS), then the scalars and parameters.
+const N_IN: usize = GAS_TO_DEM.len();
+const OUT0: usize = N_IN;
+const N_PARTICLES: usize = OUT0 + DEM_TO_GAS.len();
+const KINETIC: usize = N_PARTICLES + 1;
+const MEAN_T: usize = N_PARTICLES + 2;
+const ENTHALPY: usize = N_PARTICLES + 3;
+const MAX_OVERLAP: usize = N_PARTICLES + 4;
+const PARAM0: usize = N_PARTICLES + 5;
+/// Fixed parameters: the shared gas properties (named as in the gas unit), then the DEM's own.
 const PARAM_NAMES: [(&str, &str, &str); 9] = [
-    ("gas_viscosity", "Gas viscosity mu", "Pa.s"),
-    (
-        "gas_conductivity",
-        "Gas thermal conductivity k_f",
-        "W/(m.K)",
-    ),
-    ("gas_cp", "Gas heat capacity Cp", "J/(kg.K)"),
+    (SHARED[0].name, SHARED[0].description, SHARED[0].unit),
+    (SHARED[1].name, SHARED[1].description, SHARED[1].unit),
+    (SHARED[2].name, SHARED[2].description, SHARED[2].unit),
     ("k_n", "Normal spring stiffness", "N/m"),
     ("k_t", "Tangential spring stiffness", "N/m"),
     ("e_n", "Normal restitution coefficient", ""),
@@ -97,17 +89,9 @@ pub struct DemUnit {
 }
 
 /// The coupling inputs in table order.
-pub const INPUT_FIELDS: [&str; 6] = ["u_gas_x", "u_gas_y", "u_gas_z", "p_gas", "T_gas", "rho_gas"];
+pub const INPUT_FIELDS: [&str; N_IN] = interface::names(&GAS_TO_DEM);
 /// The coupling output fields in table order.
-pub const OUTPUT_FIELDS: [&str; 7] = [
-    "porosity",
-    "beta",
-    "alpha_x",
-    "alpha_y",
-    "alpha_z",
-    "heat_source",
-    "heat_coeff",
-];
+pub const OUTPUT_FIELDS: [&str; 7] = interface::names(&DEM_TO_GAS);
 
 /// The variable table. With `per_cell` the input blocks carry `start` element by element (the
 /// gas's initial fields, see [`crate::start_values`]), else the uniform value of cell 0.
@@ -121,52 +105,16 @@ fn table(
     use Causality::*;
     use Variability::*;
     let mut v = Vec::new();
-    let inputs = [
-        (
-            "u_gas_x",
-            "Interstitial gas velocity x at cell centres",
-            "m/s",
-            &start.u[0],
-        ),
-        (
-            "u_gas_y",
-            "Interstitial gas velocity y at cell centres",
-            "m/s",
-            &start.u[1],
-        ),
-        (
-            "u_gas_z",
-            "Interstitial gas velocity z at cell centres",
-            "m/s",
-            &start.u[2],
-        ),
-        ("p_gas", "Gas pressure at cell centres", "Pa", &start.p),
-        ("T_gas", "Gas temperature at cell centres", "K", &start.t),
-        (
-            "rho_gas",
-            "Gas density at cell centres",
-            "kg/m3",
-            &start.rho,
-        ),
-    ];
-    for (n, d, u, s) in inputs {
-        v.push(if per_cell {
-            VarSpec::real_block(n, d, Input, Continuous, s.clone(), u)
+    for (f, (_, s)) in GAS_TO_DEM.iter().zip(start.fields()) {
+        let s = if per_cell {
+            Start::PerCell(s.clone())
         } else {
-            VarSpec::real(n, d, Input, Continuous, Some(s[0]), u, cells)
-        });
+            Start::Uniform(s[0])
+        };
+        v.push(interface::var_spec(f, Input, s, cells));
     }
-    let outputs = [
-        ("porosity", "Gas volume fraction eps", ""),
-        ("beta", "sum beta_a V_a/(1-eps_a) delta", "kg/(m3.s)"),
-        ("alpha_x", "sum beta_a V_a/(1-eps_a) v_a,x delta", "N/m3"),
-        ("alpha_y", "sum beta_a V_a/(1-eps_a) v_a,y delta", "N/m3"),
-        ("alpha_z", "sum beta_a V_a/(1-eps_a) v_a,z delta", "N/m3"),
-        ("heat_source", "sum h_a A_a T_a delta", "W/m3"),
-        ("heat_coeff", "sum h_a A_a delta", "W/(m3.K)"),
-    ];
-    for (n, d, u) in outputs {
-        v.push(VarSpec::real(n, d, Output, Continuous, None, u, cells));
+    for f in &DEM_TO_GAS {
+        v.push(interface::var_spec(f, Output, Start::None, cells));
     }
     v.push(VarSpec {
         name: "n_particles".into(),
@@ -277,7 +225,7 @@ impl DemUnit {
         let mut core = DemCore {
             solver,
             inputs,
-            outputs: CouplingFields::zeros(cells),
+            outputs: CouplingFields::empty(cells),
             params,
             output_dir: String::new(),
             vtk_interval: scene.output.vtk_interval,
@@ -305,31 +253,17 @@ impl DemUnit {
     }
 
     fn input_mut(&mut self, var: usize) -> Option<&mut Vec<f64>> {
-        let g = &mut self.core.inputs;
-        match var {
-            0..=2 => Some(&mut g.u[var - U_X]),
-            P_GAS => Some(&mut g.p),
-            T_GAS => Some(&mut g.t),
-            RHO_GAS => Some(&mut g.rho),
-            _ => None,
-        }
+        (var < N_IN).then(|| self.core.inputs.field_mut(var))
     }
 
     fn block(&self, var: usize) -> Option<&[f64]> {
-        let g = &self.core.inputs;
-        let o = &self.core.outputs;
-        Some(match var {
-            0..=2 => &g.u[var - U_X],
-            P_GAS => &g.p,
-            T_GAS => &g.t,
-            RHO_GAS => &g.rho,
-            POROSITY => &o.porosity,
-            BETA => &o.beta,
-            8..=10 => &o.alpha[var - ALPHA_X],
-            HEAT_SOURCE => &o.heat_source,
-            HEAT_COEFF => &o.heat_coeff,
-            _ => return None,
-        })
+        if var < N_IN {
+            Some(self.core.inputs.fields()[var].1)
+        } else if var < N_PARTICLES {
+            Some(self.core.outputs.fields()[var - OUT0].1)
+        } else {
+            None
+        }
     }
 
     fn write_snapshots(&mut self) -> UnitResult {

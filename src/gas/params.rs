@@ -3,6 +3,7 @@
 //! reads and writes its value in a [`Scene`]; the unit applies a change by rebuilding the solver
 //! from the modified scene (parameters are fixed after the first step).
 
+use crate::interface::SHARED;
 use crate::scene::{Boundaries, Boundary, Scene, Thermal};
 
 /// Which values a parameter accepts (always finite).
@@ -120,26 +121,27 @@ const AXES: [&str; 3] = ["x", "y", "z"];
 pub fn table(scene: &Scene) -> Vec<Param> {
     use Range::*;
     let mut p = vec![
+        // The gas properties the DEM shares (same names in both units, crate::interface).
         Param::new(
-            "viscosity",
-            "gas dynamic viscosity",
-            "Pa.s",
+            SHARED[0].name,
+            SHARED[0].description,
+            SHARED[0].unit,
             Positive,
             |s| s.gas.viscosity,
             |s, v| s.gas.viscosity = v,
         ),
         Param::new(
-            "conductivity",
-            "gas thermal conductivity",
-            "W/(m.K)",
+            SHARED[1].name,
+            SHARED[1].description,
+            SHARED[1].unit,
             Positive,
             |s| s.gas.conductivity,
             |s, v| s.gas.conductivity = v,
         ),
         Param::new(
-            "cp",
-            "gas heat capacity",
-            "J/(kg.K)",
+            SHARED[2].name,
+            SHARED[2].description,
+            SHARED[2].unit,
             Positive,
             |s| s.gas.cp,
             |s, v| s.gas.cp = v,

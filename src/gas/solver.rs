@@ -108,7 +108,7 @@ impl Coupling {
             heat_coeff: z(),
         }
     }
-    /// The blocks with their FMI names.
+    /// The blocks with their FMI names, in [`crate::interface::DEM_TO_GAS`] order (tested).
     pub fn fields(&self) -> [(&'static str, &Vec<f64>); 7] {
         [
             ("porosity", &self.porosity),
@@ -119,6 +119,16 @@ impl Coupling {
             ("heat_source", &self.heat_source),
             ("heat_coeff", &self.heat_coeff),
         ]
+    }
+    /// Block `k` in [`Self::fields`] order (that of [`crate::interface::DEM_TO_GAS`]).
+    pub fn field_mut(&mut self, k: usize) -> &mut Vec<f64> {
+        match k {
+            0 => &mut self.porosity,
+            1 => &mut self.beta,
+            2..=4 => &mut self.alpha[k - 2],
+            5 => &mut self.heat_source,
+            _ => &mut self.heat_coeff,
+        }
     }
     /// Check lengths, finiteness and ranges; the error names the field and the cell.
     pub fn validate(&self, grid: &Grid) -> Result<(), GasError> {

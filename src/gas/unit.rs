@@ -11,13 +11,14 @@
 use super::params::{self, Param};
 use super::solver::{steps_in, Coupling, GasSolver, GasState, StepStats};
 use super::vtk;
+use crate::interface::{self, Start, DEM_TO_GAS, GAS_TO_DEM};
 use crate::scene::Scene;
 use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, Variability};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
-const N_INPUTS: usize = 7;
-const OUT_FIELDS: [&str; 6] = ["u_gas_x", "u_gas_y", "u_gas_z", "p_gas", "T_gas", "rho_gas"];
+const N_INPUTS: usize = DEM_TO_GAS.len();
+const OUT_FIELDS: [&str; 6] = interface::names(&GAS_TO_DEM);
 const OUT_SCALARS: [(&str, &str, &str); 7] = [
     ("gas_mass", "total gas mass in the box", "kg"),
     ("gas_enthalpy", "total gas enthalpy sum cp eps rho T V", "J"),
@@ -79,91 +80,28 @@ pub struct GasUnit {
 }
 
 /// The coupling inputs in table order (value references of the input blocks).
-pub const INPUT_FIELDS: [&str; N_INPUTS] = [
-    "porosity",
-    "beta",
-    "alpha_x",
-    "alpha_y",
-    "alpha_z",
-    "heat_source",
-    "heat_coeff",
-];
+pub const INPUT_FIELDS: [&str; N_INPUTS] = interface::names(&DEM_TO_GAS);
 /// The output fields in table order.
 pub const OUTPUT_FIELDS: [&str; 6] = OUT_FIELDS;
 
 /// The variable table; `start` (the DEM's initial fields, see [`crate::start_values`]) gives
-/// the input blocks per-element start values, else they start uniform (no particles).
+/// the input blocks per-element start values, else they start uniform (no particles). The
+/// coupling blocks come from [`crate::interface`].
 fn table(cells: usize, scene: &Scene, params: &[Param], start: Option<&Coupling>) -> VarTable {
     let mut vars = Vec::new();
-    let inputs: [(&str, &str, f64, &str); N_INPUTS] = [
-        ("porosity", "gas volume fraction eps", 1.0, ""),
-        (
-            "beta",
-            "drag coefficient sum beta V/(1-eps) delta",
-            0.0,
-            "kg/(m3.s)",
-        ),
-        (
-            "alpha_x",
-            "drag source sum beta V/(1-eps) v_x delta",
-            0.0,
-            "N/m3",
-        ),
-        (
-            "alpha_y",
-            "drag source sum beta V/(1-eps) v_y delta",
-            0.0,
-            "N/m3",
-        ),
-        (
-            "alpha_z",
-            "drag source sum beta V/(1-eps) v_z delta",
-            0.0,
-            "N/m3",
-        ),
-        (
-            "heat_source",
-            "interphase heat source sum h A T_a delta",
-            0.0,
-            "W/m3",
-        ),
-        (
-            "heat_coeff",
-            "interphase heat coefficient sum h A delta",
-            0.0,
-            "W/(m3.K)",
-        ),
-    ];
-    for (k, (n, d, s, u)) in inputs.into_iter().enumerate() {
-        vars.push(match start {
-            Some(c) => VarSpec::real_block(
-                n,
-                d,
-                Causality::Input,
-                Variability::Continuous,
-                c.fields()[k].1.clone(),
-                u,
-            ),
-            None => VarSpec::real(
-                n,
-                d,
-                Causality::Input,
-                Variability::Continuous,
-                Some(s),
-                u,
-                cells,
-            ),
-        });
+    let empty = Coupling::empty(1);
+    for (k, f) in DEM_TO_GAS.iter().enumerate() {
+        let s = match start {
+            Some(c) => Start::PerCell(c.fields()[k].1.clone()),
+            None => Start::Uniform(empty.fields()[k].1[0]),
+        };
+        vars.push(interface::var_spec(f, Causality::Input, s, cells));
     }
-    let units = ["m/s", "m/s", "m/s", "Pa", "K", "kg/m3"];
-    for (n, u) in OUT_FIELDS.iter().zip(units) {
-        vars.push(VarSpec::real(
-            n,
-            "gas field at cell centres",
+    for f in &GAS_TO_DEM {
+        vars.push(interface::var_spec(
+            f,
             Causality::Output,
-            Variability::Continuous,
-            None,
-            u,
+            Start::None,
             cells,
         ));
     }
@@ -239,16 +177,7 @@ impl GasUnit {
     }
 
     fn input_mut(&mut self, var: usize) -> &mut Vec<f64> {
-        let c = &mut self.input;
-        match var {
-            0 => &mut c.porosity,
-            1 => &mut c.beta,
-            2 => &mut c.alpha[0],
-            3 => &mut c.alpha[1],
-            4 => &mut c.alpha[2],
-            5 => &mut c.heat_source,
-            _ => &mut c.heat_coeff,
-        }
+        self.input.field_mut(var)
     }
 
     /// Value reference of `output_dir` (after the parameters).
@@ -361,16 +290,7 @@ impl Unit for GasUnit {
             ));
         }
         if var < N_INPUTS {
-            let c = &self.input;
-            let v = [
-                &c.porosity,
-                &c.beta,
-                &c.alpha[0],
-                &c.alpha[1],
-                &c.alpha[2],
-                &c.heat_source,
-                &c.heat_coeff,
-            ][var];
+            let v = self.input.fields()[var].1;
             out.copy_from_slice(&v[start..start + out.len()]);
         } else if var < V_SCALAR {
             // straight into `out`: no per-call allocation
