@@ -284,8 +284,9 @@ proptest! {
             let end = at + x[at..].find('"').unwrap_or(0);
             x.replace_range(at..end, &v.replace('"', "&quot;"));
         }
+        // Every error names where in the input: line, column and element.
         if let Err(e) = modeldescription::ModelDescription::from_xml(&x) {
-            prop_assert!(!e.to_string().is_empty());
+            prop_assert!(e.to_string().starts_with("line "), "{}", e);
         }
         // Bytes damaged, then cut.
         let mut bytes = xml.into_bytes();
@@ -294,7 +295,7 @@ proptest! {
         bytes.truncate(cut % (n + 1));
         let text = String::from_utf8_lossy(&bytes);
         if let Err(e) = modeldescription::ModelDescription::from_xml(&text) {
-            prop_assert!(!e.to_string().is_empty());
+            prop_assert!(e.to_string().starts_with("line "), "{}", e);
         }
     }
 
