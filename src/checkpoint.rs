@@ -279,7 +279,7 @@ pub fn read(
         .map_err(|_| format!("{}: `{}` is not a number", tpath.display(), ttext.trim()))?;
     let t_end = scene.time.t_end;
     // The last macro step may be shortened to end at t_end.
-    let t_step = (m.step as f64 * h).min(t_end);
+    let t_step = crate::run::checkpoint_time(m.step as usize, h, t_end);
     if !t.is_finite() || t < 0.0 || t > t_end * (1.0 + 1e-12) {
         return Err(format!(
             "{}: time {t} s is outside the run [0, {t_end}] s",

@@ -273,9 +273,18 @@ pub fn run_units(
     let h = scene.macro_step();
     let n_steps = macro_steps(scene.time.t_end, h);
     let t_end = scene.time.t_end;
-    // Time at the end of macro step n: n h, the last one shortened to end at t_end (never a
-    // step past the stopTime given to the units).
-    let time_at = |n: usize| (n as f64 * h).min(t_end);
+    // Time at the end of macro step n: n h; when t_end is not a whole multiple of h the last
+    // step is shortened to end at t_end (never a step past the stopTime given to the units).
+    // Every other step is exactly h (not a difference of two times, which can differ from h
+    // in the last bits and with it the DEM's exponential heat coefficients).
+    let shortened = (n_steps as f64 * h - t_end).abs() > 1e-9 * h;
+    let time_at = |n: usize| {
+        if shortened && n == n_steps {
+            t_end
+        } else {
+            n as f64 * h
+        }
+    };
     let ck_root = out.join(crate::checkpoint::DIR);
     let mut rec = Record::default();
     let mut probe = Probe::new(&sys, grid, crate::report::nozzle_exit(&scene))?;
@@ -358,7 +367,11 @@ pub fn run_units(
     }
     for n in n_first..n_steps {
         let t = time_at(n);
-        let h_n = time_at(n + 1) - t;
+        let h_n = if shortened && n + 1 == n_steps {
+            t_end - t
+        } else {
+            h
+        };
         match scheme.advance(&mut sys, t, h_n) {
             Ok(r) => rec.coupling_iterations.push(r.iterations),
             Err(e) => {
@@ -446,6 +459,17 @@ pub fn run_units(
         )));
     }
     Ok(rec)
+}
+
+/// Time at the end of macro step `step` of a run to `t_end` with step `h` (the last step may be
+/// shortened to end at `t_end`; see [`macro_steps`]).
+pub fn checkpoint_time(step: usize, h: f64, t_end: f64) -> f64 {
+    let n = macro_steps(t_end, h);
+    if step == n && (n as f64 * h - t_end).abs() > 1e-9 * h {
+        t_end
+    } else {
+        step as f64 * h
+    }
 }
 
 /// Macro steps of a run to `t_end` with step `h`: whole steps, and one shortened last step
@@ -555,7 +579,7 @@ impl Checkpointer {
         let result = states.map_err(|e| e.to_string()).and_then(|units| {
             let master = crate::checkpoint::MasterState {
                 step: step as u64,
-                time: (step as f64 * h).min(scene.time.t_end),
+                time: checkpoint_time(step, h, scene.time.t_end),
                 links: crate::checkpoint::link_states(&sys.links),
                 frames: rec.frames.clone(),
                 coupling_iterations: rec.coupling_iterations.iter().map(|&k| k as u32).collect(),
