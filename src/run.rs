@@ -269,6 +269,8 @@ pub fn run_units(
         u.enter_init()?;
         u.exit_init()?;
     }
+    // Units that share a gas property (viscosity, conductivity, cp) must agree on it.
+    crate::interface::check_shared(&mut sys.units).map_err(RunError::Io)?;
     let mut scheme = scheme_from_name(&scene.coupling.scheme, &sys.units, &scene.coupling)?;
     let h = scene.macro_step();
     let n_steps = macro_steps(scene.time.t_end, h);
