@@ -224,3 +224,30 @@ fn bed_resource_and_snapshots() {
     let text = std::fs::read_to_string(out.join("dem_00000.vtk")).unwrap();
     assert!(text.contains("POINTS 10 double") && text.contains("temperature"));
 }
+
+/// Each fixed parameter is checked against its own declared range at initialisation, and the
+/// refusal names it: e_n and beta_0 in (0, 1], friction in [0, inf), the rest positive.
+#[test]
+fn parameters_are_checked_against_their_ranges_by_name() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, bad, good) in [
+        ("e_n", 1.2, 0.9),
+        ("beta_0", 0.0, 0.33),
+        ("friction", -0.1, 0.0),
+        ("k_t", f64::NAN, 3000.0),
+        ("gas_viscosity", -1.8e-5, 1.8e-5),
+        ("particle_cp", 0.0, 840.0),
+    ] {
+        for (v, ok) in [(bad, false), (good, true)] {
+            let mut u = unit_in(dir.path(), 2.5e-5).unwrap();
+            u.enter_initialization(&Log::silent()).unwrap();
+            u.set_real(var(&u, name), 0, &[v]).unwrap();
+            let r = u.exit_initialization(&Log::silent());
+            match (r, ok) {
+                (Ok(()), true) => {}
+                (Err(e), false) => assert!(e.contains(name) && e.contains("range"), "{e}"),
+                (r, _) => panic!("{name} = {v}: {r:?}"),
+            }
+        }
+    }
+}

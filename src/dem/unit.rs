@@ -45,18 +45,66 @@ const MEAN_T: usize = N_PARTICLES + 2;
 const ENTHALPY: usize = N_PARTICLES + 3;
 const MAX_OVERLAP: usize = N_PARTICLES + 4;
 const PARAM0: usize = N_PARTICLES + 5;
-/// Fixed parameters: the shared gas properties (named as in the gas unit), then the DEM's own.
-const PARAM_NAMES: [(&str, &str, &str); 9] = [
-    (SHARED[0].name, SHARED[0].description, SHARED[0].unit),
-    (SHARED[1].name, SHARED[1].description, SHARED[1].unit),
-    (SHARED[2].name, SHARED[2].description, SHARED[2].unit),
-    ("k_n", "Normal spring stiffness", "N/m"),
-    ("k_t", "Tangential spring stiffness", "N/m"),
-    ("e_n", "Normal restitution coefficient", ""),
-    ("beta_0", "Tangential restitution coefficient", ""),
-    ("friction", "Coulomb friction coefficient", ""),
-    ("particle_cp", "Particle heat capacity Cp_p", "J/(kg.K)"),
+/// A fixed parameter and the range it must lie in.
+struct Param {
+    name: &'static str,
+    description: &'static str,
+    unit: &'static str,
+    /// Lower bound (excluded unless `min_included`) and upper bound (included).
+    min: f64,
+    min_included: bool,
+    max: f64,
+}
+
+const fn positive(name: &'static str, description: &'static str, unit: &'static str) -> Param {
+    Param {
+        name,
+        description,
+        unit,
+        min: 0.0,
+        min_included: false,
+        max: f64::INFINITY,
+    }
+}
+
+/// Fixed parameters: the shared gas properties (named as in the gas unit), then the DEM's own,
+/// each with its range (checked by name at initialisation, not by position).
+const PARAM_NAMES: [Param; 9] = [
+    positive(SHARED[0].name, SHARED[0].description, SHARED[0].unit),
+    positive(SHARED[1].name, SHARED[1].description, SHARED[1].unit),
+    positive(SHARED[2].name, SHARED[2].description, SHARED[2].unit),
+    positive("k_n", "Normal spring stiffness", "N/m"),
+    positive("k_t", "Tangential spring stiffness", "N/m"),
+    Param {
+        max: 1.0,
+        ..positive("e_n", "Normal restitution coefficient", "")
+    },
+    Param {
+        max: 1.0,
+        ..positive("beta_0", "Tangential restitution coefficient", "")
+    },
+    Param {
+        min_included: true,
+        ..positive("friction", "Coulomb friction coefficient", "")
+    },
+    positive("particle_cp", "Particle heat capacity Cp_p", "J/(kg.K)"),
 ];
+
+impl Param {
+    fn check(&self, v: f64) -> Result<(), String> {
+        let above = v > self.min || (self.min_included && v == self.min);
+        if v.is_finite() && above && v <= self.max {
+            return Ok(());
+        }
+        Err(format!(
+            "parameter {} = {v} is out of range: must lie in {}{}, {}]",
+            self.name,
+            if self.min_included { "[" } else { "(" },
+            self.min,
+            self.max
+        ))
+    }
+}
 const OUTPUT_DIR: usize = PARAM0 + 9;
 const VTK_INTERVAL: usize = PARAM0 + 10;
 
@@ -136,8 +184,16 @@ fn table(
     ] {
         v.push(VarSpec::real(n, d, Output, Continuous, None, u, 1));
     }
-    for (k, (n, d, u)) in PARAM_NAMES.iter().enumerate() {
-        v.push(VarSpec::real(n, d, Parameter, Fixed, Some(params[k]), u, 1));
+    for (k, p) in PARAM_NAMES.iter().enumerate() {
+        v.push(VarSpec::real(
+            p.name,
+            p.description,
+            Parameter,
+            Fixed,
+            Some(params[k]),
+            p.unit,
+            1,
+        ));
     }
     v.push(VarSpec::string_parameter(
         "output_dir",
@@ -309,14 +365,8 @@ impl Unit for DemUnit {
     fn exit_initialization(&mut self, log: &Log) -> UnitResult {
         let c = &mut self.core;
         let [mu, k_f, cp, k_n, k_t, e_n, beta_0, friction, cp_p] = c.params;
-        for (k, v) in c.params.iter().enumerate() {
-            let ok = v.is_finite() && *v > 0.0 && (!(k == 5 || k == 6) || *v <= 1.0);
-            if !(ok || (k == 7 && *v == 0.0)) {
-                return Err(format!(
-                    "parameter {} = {v} is out of range",
-                    PARAM_NAMES[k].0
-                ));
-            }
+        for (p, v) in PARAM_NAMES.iter().zip(c.params) {
+            p.check(v)?;
         }
         c.inputs.mu = mu;
         c.inputs.k_f = k_f;
