@@ -9,6 +9,7 @@
 pub mod analysis;
 pub mod bench;
 pub mod campaign;
+pub mod checkpoint;
 pub mod cosim;
 pub mod dem;
 pub mod export;
@@ -22,7 +23,6 @@ pub mod prepare;
 pub mod presets;
 pub mod report;
 pub mod run;
-pub mod checkpoint;
 pub mod scene;
 pub mod ssp;
 pub mod start_values;

@@ -94,7 +94,10 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
     assert_eq!(f[7], "10.51");
     // A pure exponential: the initial drop (theta >= 0.2) has the same rate.
     let initial: f64 = f[5].parse().unwrap();
-    assert!((initial - k).abs() < 0.05 * k, "initial-drop rate {initial} vs {k}");
+    assert!(
+        (initial - k).abs() < 0.05 * k,
+        "initial-drop rate {initial} vs {k}"
+    );
     assert!(
         text.contains("| 2 | 17.55 |") && text.contains("10.51 ± 2.5 %"),
         "{text}"

@@ -109,10 +109,11 @@ impl Fmu {
     /// Open `file`, unpacking into a fresh temporary folder with an unpredictable name
     /// (removed when the `Fmu` is dropped, on every error path, and on SIGINT/SIGTERM).
     pub fn open(file: &Path) -> Result<Fmu, FmuError> {
-        let tmp = crate::interrupt::TempDir::new("hotbed-fmu-").map_err(|e| FmuError::Description {
-            file: file.display().to_string(),
-            why: format!("cannot make a temporary folder to unpack it: {e}"),
-        })?;
+        let tmp =
+            crate::interrupt::TempDir::new("hotbed-fmu-").map_err(|e| FmuError::Description {
+                file: file.display().to_string(),
+                why: format!("cannot make a temporary folder to unpack it: {e}"),
+            })?;
         let dir = tmp.path().to_path_buf();
         archive::extract(file, &dir)?;
         let mut fmu = Fmu::open_dir(file, &dir)?;
