@@ -13,8 +13,7 @@ use crate::scene::{Bed, Boundary, FluidModel, Scene};
 use serde_json::{json, Value};
 use std::path::Path;
 
-/// Universal gas constant \[J/(mol K)\].
-const R_GAS: f64 = 8.314_462_618;
+use crate::gas::R_GAS;
 
 /// Bubble columns appended to every time-series row.
 pub const BUBBLE_COLUMNS: [&str; 5] = [
@@ -56,7 +55,8 @@ fn column<'a>(rec: &'a Record, name: &str) -> Option<impl Iterator<Item = (f64, 
 }
 
 /// The inflow temperature and superficial velocity through z_min.
-fn inflow(scene: &Scene) -> Option<(f64, f64)> {
+/// The bottom inflow's (temperature \[K\], superficial velocity u_bg \[m/s\]), if it is one.
+pub(crate) fn inflow(scene: &Scene) -> Option<(f64, f64)> {
     match &scene.gas.boundaries.z_min {
         Boundary::Inflow {
             velocity,
@@ -66,7 +66,8 @@ fn inflow(scene: &Scene) -> Option<(f64, f64)> {
     }
 }
 
-fn gas_density(scene: &Scene, t: f64) -> f64 {
+/// Gas density at temperature `t` \[kg/m3\] (ideal gas at the reference pressure, or the constant one).
+pub(crate) fn gas_density(scene: &Scene, t: f64) -> f64 {
     match scene.gas.model {
         FluidModel::ConstantDensity => scene.gas.density.unwrap_or(1.0),
         FluidModel::IdealGas => scene.gas.pressure * scene.gas.molar_mass / (R_GAS * t),

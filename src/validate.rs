@@ -123,14 +123,7 @@ pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
 }
 
 fn u_bg(scene: &crate::scene::Scene) -> f64 {
-    match &scene.gas.boundaries.z_min {
-        crate::scene::Boundary::Inflow { velocity, .. } => velocity[2],
-        _ => f64::NAN,
-    }
-}
-
-fn gas_density(scene: &crate::scene::Scene, t: f64) -> f64 {
-    scene.gas.pressure * scene.gas.molar_mass / (8.314462618 * t)
+    crate::report::inflow(scene).map_or(f64::NAN, |x| x.1)
 }
 
 /// The decay series of one run: from the last sample with a bubble at or before T0 on.
@@ -261,7 +254,7 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
                 .collect();
             all.iter().sum::<f64>() / all.len().max(1) as f64
         };
-        let rho = gas_density(scene, t_mean);
+        let rho = crate::report::gas_density(scene, t_mean);
         let cp = scene.gas.cp;
         let (h, h_se) = crate::analysis::fit::bubble_h(&fit, rho, cp, db, db_se)
             .unwrap_or((f64::NAN, f64::NAN));
