@@ -546,7 +546,7 @@ pub fn category_map_png(path: &Path, map: &CategoryMap) -> Result<(u32, u32), Pl
         categories,
         title,
     } = *map;
-    const C: [RGBColor; 8] = [
+    const C: [RGBColor; 9] = [
         RGBColor(44, 160, 44),
         RGBColor(214, 39, 40),
         RGBColor(31, 119, 180),
@@ -554,6 +554,7 @@ pub fn category_map_png(path: &Path, map: &CategoryMap) -> Result<(u32, u32), Pl
         RGBColor(148, 103, 189),
         RGBColor(140, 86, 75),
         RGBColor(227, 119, 194),
+        RGBColor(188, 189, 34),
         RGBColor(127, 127, 127),
     ];
     let rows = panels.len();

@@ -1,7 +1,9 @@
 //! `hotbed bench stability SCENE`: a map of stable and failed runs over the macro step h, the
 //! jet velocity and the DEM step as a fraction of the contact time, for every coupling scheme.
 //! Each failure is classed by how it was detected and when; a run that finishes is checked for
-//! finite, physically bounded fields, so none runs on with NaN unnoticed. CSV + PNG.
+//! finite, physically bounded fields, so none runs on with NaN unnoticed, and for its energy
+//! balance (gas + particle enthalpy against the enthalpy through the box faces, see
+//! [`energy_drift`]). CSV + PNG.
 
 use crate::run::{run_scene, RunError, RunOptions};
 use crate::scene::Scene;
@@ -25,11 +27,14 @@ pub enum Outcome {
     /// It finished, but a field left its physical range (temperature outside the inflow
     /// temperatures, porosity outside (0, 1]).
     OutOfBounds,
+    /// It finished, but the energy balance drifted above [`ENERGY_DRIFT_BOUND`] (see
+    /// [`energy_drift`]); the time is that of the first recorded row above it.
+    EnergyDrift,
     Other,
 }
 
 impl Outcome {
-    pub const ALL: [Outcome; 8] = [
+    pub const ALL: [Outcome; 9] = [
         Outcome::Stable,
         Outcome::Overlap,
         Outcome::PressureSolve,
@@ -37,6 +42,7 @@ impl Outcome {
         Outcome::ParticleLost,
         Outcome::RefusedAtSetup,
         Outcome::OutOfBounds,
+        Outcome::EnergyDrift,
         Outcome::Other,
     ];
     pub fn name(self) -> &'static str {
@@ -48,6 +54,7 @@ impl Outcome {
             Outcome::ParticleLost => "particle left the box",
             Outcome::RefusedAtSetup => "refused at setup",
             Outcome::OutOfBounds => "finished out of bounds",
+            Outcome::EnergyDrift => "energy drift above bound",
             Outcome::Other => "other error",
         }
     }
@@ -100,6 +107,18 @@ pub fn classify(
                     format!("porosity = {e} outside (0, 1] at the end"),
                 );
             }
+            if scene.gas.energy {
+                if let Some(d) = energy_drift(&rec.columns, &rec.rows, ENERGY_DRIFT_BOUND) {
+                    return (
+                        Outcome::EnergyDrift,
+                        Some(d.t),
+                        format!(
+                            "energy balance off by {:.3e} J = {:.3e} of the heat moved ({:.3e} J) at t = {} s (step {}), bound {ENERGY_DRIFT_BOUND:e}",
+                            d.error, d.relative, d.scale, d.t, d.row
+                        ),
+                    );
+                }
+            }
             (Outcome::Stable, None, String::new())
         }
         Err(e) => {
@@ -125,6 +144,91 @@ pub fn classify(
             (class, time, msg)
         }
     }
+}
+
+/// Largest relative drift of the energy balance a run may show (see [`energy_drift`]).
+///
+/// Where the balance is exact, the discrete scheme closes it to round-off: the gas energy
+/// equation is conservative (continuity holds to round-off, so the convective face fluxes and
+/// the enthalpy agree; the solve stops at a relative residual of 1e-2 x `gas.tolerance`), and
+/// gas and particles exchange with the same rates. Gauss-Seidel gas first, whose DEM steps
+/// with the gas temperature the gas ends the step with, closes it to 6e-10 of the heat moved
+/// on the tiny scene at every h. Jacobi and Gauss-Seidel DEM first exchange with the gas
+/// temperature one macro step old: a first-order splitting error, h (heat_coeff) (the gas
+/// temperature change over the step) per step, largest where the jet first reaches the bed;
+/// on the tiny scene at the finest macro step (h = dt_fluid) it peaks at 2.3 % (DEM first) and
+/// 2.1 % (Jacobi) of the heat moved, and the converged iterative scheme at 0.4 %. The bound is
+/// about twice the finest macro step's first-order error: a run above it loses more heat than
+/// the scheme's order accounts for at the finest step, because its macro step is too long for
+/// the thermal transient (for a first-order error, halving h halves the drift) or because a
+/// step created or lost heat.
+pub const ENERGY_DRIFT_BOUND: f64 = 0.05;
+
+/// A drift of the energy balance (from [`energy_drift`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drift {
+    /// Time of the row \[s\] and its index in the series.
+    pub t: f64,
+    pub row: usize,
+    /// E = (H_gas - H_gas,1) + (H_p - H_p,1) - (Q_faces - Q_faces,1) \[J\].
+    pub error: f64,
+    /// The heat moved: face turnover + |H_p - H_p,1| (+ a round-off floor) \[J\].
+    pub scale: f64,
+    /// |E| / scale.
+    pub relative: f64,
+}
+
+/// The energy balance of a recorded series against time: for each row after the first
+/// exchange, the gas enthalpy (`gas.gas_enthalpy`) plus the particle enthalpy
+/// (`dem.particle_enthalpy`) minus the net enthalpy through the box faces
+/// (`gas.boundary_enthalpy_in`), all from the first row with t > 0 on (before the first step
+/// the gas has no porosity yet and counts the particles' volume as gas), relative to the heat
+/// moved (`gas.boundary_heat_turnover` plus the particles' enthalpy change, floored at 1e-9 of
+/// the enthalpy held, the round-off of the sums). None if a column is missing.
+pub fn energy_balance(columns: &[String], rows: &[crate::run::Row]) -> Option<Vec<Drift>> {
+    let col = |name: &str| columns.iter().position(|c| c == name);
+    let (hg, hp, q, turn) = (
+        col("gas.gas_enthalpy")?,
+        col("dem.particle_enthalpy")?,
+        col("gas.boundary_enthalpy_in")?,
+        col("gas.boundary_heat_turnover")?,
+    );
+    let first = rows.iter().position(|r| r.t > 0.0)?;
+    let r0 = &rows[first].values;
+    let held = r0[hg].abs() + r0[hp].abs();
+    Some(
+        rows.iter()
+            .enumerate()
+            .skip(first)
+            .map(|(k, r)| {
+                let v = &r.values;
+                let d_hp = v[hp] - r0[hp];
+                let error = (v[hg] - r0[hg]) + d_hp - (v[q] - r0[q]);
+                let scale = (v[turn] - r0[turn]).abs() + d_hp.abs() + 1e-9 * held;
+                let relative = error.abs() / scale;
+                Drift {
+                    t: r.t,
+                    row: k,
+                    error,
+                    scale,
+                    // NaN is a drift too.
+                    relative: if relative.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        relative
+                    },
+                }
+            })
+            .collect(),
+    )
+}
+
+/// The first row whose energy balance drifts above `bound` (relative, see
+/// [`energy_balance`]), if any.
+pub fn energy_drift(columns: &[String], rows: &[crate::run::Row], bound: f64) -> Option<Drift> {
+    energy_balance(columns, rows)?
+        .into_iter()
+        .find(|d| d.relative > bound)
 }
 
 /// Run the map and write `stability.csv` and `stability.png` into `out`.
@@ -183,6 +287,8 @@ pub fn map(scene_name: &str, t_end: f64, out: &Path) -> Result<PathBuf, String> 
                         nz.velocity[2] = u;
                     }
                     s.coupling.macro_step = Some(dt * m as f64);
+                    // A row every macro step: the energy balance is checked at each one.
+                    s.output.series_interval = dt * m as f64;
                     let o = RunOptions {
                         scheme: Some(scheme.into()),
                         in_process: true,
@@ -202,7 +308,10 @@ pub fn map(scene_name: &str, t_end: f64, out: &Path) -> Result<PathBuf, String> 
                         .and_then(|_| run_scene(&s, &o));
                     let wall = t0.elapsed().as_secs_f64();
                     let (class, at, msg) = classify(&s, &r);
-                    cells[iy][ix] = Outcome::ALL.iter().position(|c| *c == class).unwrap_or(7);
+                    cells[iy][ix] = Outcome::ALL
+                        .iter()
+                        .position(|c| *c == class)
+                        .unwrap_or(Outcome::ALL.len() - 1);
                     let short: String = msg.replace(['\n', ','], " ").chars().take(200).collect();
                     let _ = writeln!(
                         csv,

@@ -119,6 +119,51 @@ impl GasSolver {
         GasSolver::fill_scalar(&lay, per, &self.rules, &mut s.t, |r, t| {
             r.temperature.apply(t)
         });
+        self.account_boundary_enthalpy(dt);
         Ok(st)
+    }
+}
+
+impl GasSolver {
+    /// Add this step's enthalpy through the box faces to the state's running totals, exactly
+    /// as the update above discretises it: the convective fluxes `F cp T_f` (in `w.face`) and
+    /// the conduction `eps k_eff (T_b - T_1)` through every non-periodic box face, with the new
+    /// temperature. With it, `total_enthalpy` changes by `boundary_enthalpy` plus the
+    /// interphase heat, to the energy solve's tolerance (the energy balance a run checks).
+    fn account_boundary_enthalpy(&mut self, dt: f64) {
+        let lay = self.lay;
+        let (cp, kf, t_ref) = (self.cp, self.kf, self.t_ref);
+        let v = lay.volume();
+        let w = &self.w;
+        let s = &self.state;
+        let (mut net, mut gross) = (0.0, 0.0);
+        for a in (0..3).filter(|&a| !self.periodic[a]) {
+            let sa = lay.s[a];
+            let n = lay.n[a];
+            let [b, c] = Layout::tangential(a);
+            let area_dt = v / lay.h[a] * dt;
+            let kf_h2 = kf / (lay.h[a] * lay.h[a]);
+            for tc in 1..=lay.n[c] {
+                for tb in 1..=lay.n[b] {
+                    // (face index, first interior cell, +1 if the flux along +a enters, face)
+                    let lo = Layout::point(a, 1, tb, tc);
+                    let hi = Layout::point(a, n, tb, tc);
+                    for (x, sign, f) in [(lo, 1.0, 2 * a), (hi, -1.0, 2 * a + 1)] {
+                        let cell = lay.idx(x[0], x[1], x[2]);
+                        let ghost = if sign > 0.0 { cell - sa } else { cell + sa };
+                        let face = if sign > 0.0 { ghost } else { cell };
+                        let flux = s.flux[a][face];
+                        let conv = sign * w.face[a][face] * area_dt;
+                        let g = self.rules[f][lay.face_cell(a, x)].temperature;
+                        let k = 0.5 * (w.cell[cell] + w.cell[ghost]) * kf_h2;
+                        let cond = k * (g.c - (1.0 - g.a) * s.t[cell]) * v * dt;
+                        net += conv + cond;
+                        gross += (conv - sign * flux * cp * t_ref * area_dt).abs() + cond.abs();
+                    }
+                }
+            }
+        }
+        self.state.boundary_enthalpy += net;
+        self.state.boundary_turnover += gross;
     }
 }

@@ -45,6 +45,14 @@ pub struct GasState {
     pub u: [Vec<f64>; 3],
     /// Face mass fluxes eps rho u of the last step \[kg/(m2 s)\].
     pub flux: [Vec<f64>; 3],
+    /// Net enthalpy into the gas through the box faces since t = 0 (convection and
+    /// conduction, as the energy equation discretises them) \[J\].
+    #[serde(default)]
+    pub boundary_enthalpy: f64,
+    /// The sum of the same face terms' magnitudes, convection counted above the initial gas
+    /// temperature: the heat the faces carried in or out \[J\] (the scale of the balance).
+    #[serde(default)]
+    pub boundary_turnover: f64,
 }
 
 impl Clone for GasState {
@@ -61,6 +69,8 @@ impl Clone for GasState {
             t: self.t.clone(),
             u: self.u.clone(),
             flux: self.flux.clone(),
+            boundary_enthalpy: self.boundary_enthalpy,
+            boundary_turnover: self.boundary_turnover,
         }
     }
     /// Field-wise, reusing the allocations (the per-step backup must not allocate).
@@ -74,6 +84,8 @@ impl Clone for GasState {
         self.p.clone_from(&s.p);
         self.p_prev.clone_from(&s.p_prev);
         self.t.clone_from(&s.t);
+        self.boundary_enthalpy = s.boundary_enthalpy;
+        self.boundary_turnover = s.boundary_turnover;
         for a in 0..3 {
             self.u[a].clone_from(&s.u[a]);
             self.flux[a].clone_from(&s.flux[a]);
@@ -221,6 +233,8 @@ pub struct GasSolver {
     pub(super) gravity: [f64; 3],
     pub(super) tol: f64,
     pub(super) energy: bool,
+    /// The initial gas temperature, the reference of `GasState::boundary_turnover` \[K\].
+    pub(super) t_ref: f64,
     pub(super) dt_fluid: f64,
     pub(super) periodic: [bool; 3],
     /// A pressure outlet exists (else a constant-density pressure is pinned).
@@ -338,6 +352,8 @@ impl GasSolver {
             t: v(t0),
             u: std::array::from_fn(|_| v(0.0)),
             flux: std::array::from_fn(|_| v(0.0)),
+            boundary_enthalpy: 0.0,
+            boundary_turnover: 0.0,
         };
         let face_dims = |a: usize| {
             let mut d = lay.n;
@@ -380,6 +396,7 @@ impl GasSolver {
             gravity: g.gravity,
             tol: g.tolerance,
             energy: g.energy,
+            t_ref: g.temperature,
             dt_fluid: scene.time.dt_fluid,
             periodic,
             has_outlet,

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 const N_INPUTS: usize = DEM_TO_GAS.len();
 const OUT_FIELDS: [&str; 6] = interface::names(&GAS_TO_DEM);
-const OUT_SCALARS: [(&str, &str, &str); 7] = [
+const OUT_SCALARS: [(&str, &str, &str); 9] = [
     ("gas_mass", "total gas mass in the box", "kg"),
     ("gas_enthalpy", "total gas enthalpy sum cp eps rho T V", "J"),
     (
@@ -46,6 +46,16 @@ const OUT_SCALARS: [(&str, &str, &str); 7] = [
         "pressure_loops",
         "velocity-pressure iterations of the last fluid step",
         "",
+    ),
+    (
+        "boundary_enthalpy_in",
+        "net enthalpy into the gas through the box faces since t = 0",
+        "J",
+    ),
+    (
+        "boundary_heat_turnover",
+        "heat carried through the box faces since t = 0, in or out, above the initial temperature",
+        "J",
     ),
 ];
 const V_OUT: usize = N_INPUTS;
@@ -226,7 +236,9 @@ impl GasUnit {
                 .map(|m| m.iterations)
                 .sum::<usize>() as f64,
             5 => st.pressure.iterations as f64,
-            _ => st.pressure_loops as f64,
+            6 => st.pressure_loops as f64,
+            7 => self.gas.state().boundary_enthalpy,
+            _ => self.gas.state().boundary_turnover,
         }
     }
 
