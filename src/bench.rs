@@ -1,5 +1,6 @@
 //! `hotbed bench ...`: benchmarks that print figures (nothing here is asserted).
 
+pub mod skips;
 pub mod stability;
 
 use crate::run::{run_scene, Frame, RunOptions};

@@ -153,6 +153,19 @@ enum Bench {
         #[arg(long, default_value = "out/stability")]
         out: PathBuf,
     },
+    /// Time saved by each skip (fixed particles, energy off, constant density, one unit
+    /// alone, neighbour rebuilds at half skin) against the full model on the same scene, with
+    /// the result difference each causes (table + CSV). SCENE: the tiny test scene by default.
+    Skips {
+        scene: Option<String>,
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Repetitions of each pair (best wall time).
+        #[arg(long, default_value_t = 3)]
+        reps: usize,
+        #[arg(long, default_value = "bench-out/skips")]
+        out: PathBuf,
+    },
     /// Iterations per macro step of the iterative scheme: constant, Aitken and IQN-ILS side by side.
     Iterations {
         scene: Option<String>,
@@ -326,6 +339,18 @@ fn main() -> ExitCode {
                 t_end,
                 tolerance,
             } => hotbed::bench::iterations(scene.as_deref().unwrap_or("default"), t_end, tolerance),
+            Bench::Skips {
+                scene,
+                t_end,
+                reps,
+                out,
+            } => hotbed::bench::skips::bench(
+                scene.as_deref().unwrap_or(hotbed::bench::skips::DEFAULT_SCENE),
+                t_end,
+                reps,
+                &out,
+            )
+            .map(|_| ()),
             Bench::Coupling { scene, t_end } => {
                 hotbed::bench::coupling_study(scene.as_deref().unwrap_or("default"), t_end)
             }

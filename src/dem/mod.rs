@@ -28,6 +28,7 @@ pub mod heat;
 pub mod linear_spring;
 pub mod neighbour;
 pub mod particles;
+pub mod skips;
 pub mod solver;
 pub mod unit;
 pub mod vec3;

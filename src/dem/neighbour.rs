@@ -203,7 +203,7 @@ impl NeighbourList {
                             let s = (bin_start[row + lo[0]] as usize).max(i + 1);
                             let e = bin_start[row + hi[0] + 1] as usize;
                             for j in s..e {
-                                if p.fixed[i] && p.fixed[j] {
+                                if p.fixed[i] && p.fixed[j] && !super::skips::full_fixed() {
                                     continue;
                                 }
                                 let cut = ri + 0.5 * p.diameter[j];
@@ -221,7 +221,7 @@ impl NeighbourList {
                             }
                         }
                     }
-                    if !p.fixed[i] {
+                    if !p.fixed[i] || super::skips::full_fixed() {
                         for a in 0..3 {
                             for (side, gap) in [(0, xi[a]), (1, g.size[a] - xi[a])] {
                                 if gap - ri < g.skin {

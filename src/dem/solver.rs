@@ -504,6 +504,10 @@ impl DemSolver {
     }
 
     fn maybe_rebuild(&mut self) {
+        if super::skips::rebuild_every_step() {
+            self.rebuild();
+            return;
+        }
         let moved = match self.moved.take() {
             Some(m) if self.list.x_ref.len() == self.particles.len() => m,
             _ => self.list.needs_rebuild(&self.particles, self.params.skin),
@@ -735,7 +739,7 @@ impl DemSolver {
     /// particles (the state in between is then half a step ahead, see `drifted`).
     fn step_with(&mut self, fuse_next: bool) -> Result<(), DemError> {
         let dt = self.params.dt;
-        if self.all_fixed {
+        if self.all_fixed && !super::skips::full_fixed() {
             self.time += dt;
             self.steps += 1;
             return Ok(());
@@ -831,7 +835,13 @@ impl DemSolver {
 
     /// What the stencil cache must match: it is stale after a step or a list build.
     fn stencil_key(&self) -> (u64, u64, usize) {
-        (self.steps, self.list.builds, self.particles.len())
+        // Particles that never move keep their stencils (and porosity) from the first map.
+        let steps = if self.all_fixed && !super::skips::full_fixed() {
+            0
+        } else {
+            self.steps
+        };
+        (steps, self.list.builds, self.particles.len())
     }
 
     fn stencils_current(&self) -> bool {
