@@ -647,3 +647,200 @@ pub fn category_map_png(path: &Path, map: &CategoryMap) -> Result<(u32, u32), Pl
     tryd!(path, root.present());
     Ok(size)
 }
+
+/// One panel of a [`work_precision_png`]: error against cost on log-log axes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorkPrecisionPanel {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// One curve per family of settings, points joined in the order given. Points that are not
+    /// finite, or have x <= 0, are left out.
+    pub series: Vec<Series>,
+    /// The Pareto front (no other point is both cheaper and more accurate), drawn as a wide grey
+    /// band through ringed points, in the order given.
+    pub front: Vec<(f64, f64)>,
+    /// Errors below this (zero errors included) are drawn at it; the panel says so.
+    pub y_floor: f64,
+}
+
+/// Tick label of a log axis: 1, 2 and 5 times a power of ten (`2e-3`), nothing between.
+fn log_tick(v: &f64) -> String {
+    // (the key points are 10^k (1 + i) up to rounding)
+    let m = v / 10f64.powf((v.log10() + 1e-9).floor());
+    if [1.0, 2.0, 5.0].iter().any(|t| (m - t).abs() < 1e-6 * t) {
+        format!("{v:.0e}")
+    } else {
+        String::new()
+    }
+}
+
+/// Work-precision diagrams: panels of [`WorkPrecisionPanel`] in rows of `cols`, log-log, with the
+/// Pareto front marked and one legend (the families of the first panel, the same colours in
+/// every panel) under the panels. Returns (width, height) in pixels.
+pub fn work_precision_png(
+    path: &Path,
+    panels: &[WorkPrecisionPanel],
+    cols: usize,
+    title: &str,
+) -> Result<(u32, u32), PlotError> {
+    const C: [RGBColor; 10] = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(255, 127, 14),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(127, 127, 127),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+    ];
+    let cols = cols.max(1);
+    let rows = panels.len().div_ceil(cols);
+    if rows == 0 {
+        return Err(PlotError::Empty("no panels"));
+    }
+    ensure_font()?;
+    let names: Vec<String> = panels[0].series.iter().map(|s| s.label.clone()).collect();
+    let (pw, ph) = (520u32, 400u32);
+    let per_line = 3usize;
+    let legend_h = 24 * (names.len() + 1).div_ceil(per_line) as u32 + 12;
+    let size = (pw * cols as u32, ph * rows as u32 + TITLE_H + legend_h);
+    let root = BitMapBackend::new(path, size).into_drawing_area();
+    tryd!(path, root.fill(&WHITE));
+    let body = tryd!(path, root.titled(title, (FAMILY, 20)));
+    let (grid_area, legend) = body.split_vertically(ph * rows as u32);
+    let areas = grid_area.split_evenly((rows, cols));
+    for (p, area) in panels.iter().zip(areas.iter()) {
+        let floor = p.y_floor;
+        let clamp = |q: (f64, f64)| (q.0, q.1.max(floor));
+        let ok = |q: &(f64, f64)| q.0.is_finite() && q.1.is_finite() && q.0 > 0.0;
+        let all: Vec<(f64, f64)> = p
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().copied())
+            .chain(p.front.iter().copied())
+            .filter(ok)
+            .map(clamp)
+            .collect();
+        if all.is_empty() {
+            continue;
+        }
+        let (x0, x1, y0, y1) = all.iter().fold(
+            (
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ),
+            |(a, b, c, d), q| (a.min(q.0), b.max(q.0), c.min(q.1), d.max(q.1)),
+        );
+        // Some room either side, and a power of ten inside (the log axis ticks start there).
+        let decade = |lo: f64, hi: f64| {
+            let d = 10f64.powf(lo.log10().ceil());
+            (if d > hi { d / 10.0 } else { lo }, hi)
+        };
+        let (x0, x1) = decade(x0 / 1.4, x1 * 1.4);
+        let (y0, y1) = decade(y0 / 1.6, y1 * 1.6);
+        let floored = all.iter().any(|q| q.1 <= floor);
+        let caption = if floored {
+            format!("{} (< {floor:.0e} drawn at it)", p.title)
+        } else {
+            p.title.clone()
+        };
+        let mut chart = tryd!(
+            path,
+            ChartBuilder::on(area)
+                .caption(caption, (FAMILY, 15))
+                .margin(8)
+                .x_label_area_size(40)
+                .y_label_area_size(56)
+                .build_cartesian_2d((x0..x1).log_scale(), (y0..y1).log_scale())
+        );
+        tryd!(
+            path,
+            chart
+                .configure_mesh()
+                .x_desc(p.x_label.as_str())
+                .y_desc(p.y_label.as_str())
+                .x_label_formatter(&log_tick)
+                .y_label_formatter(&log_tick)
+                .label_style((FAMILY, 12))
+                .axis_desc_style((FAMILY, 13))
+                .bold_line_style(RGBColor(225, 225, 225))
+                .light_line_style(TRANSPARENT)
+                .draw()
+        );
+        let front: Vec<(f64, f64)> = p.front.iter().copied().filter(ok).map(clamp).collect();
+        let band = RGBColor(150, 150, 150).mix(0.45).stroke_width(9);
+        tryd!(
+            path,
+            chart.draw_series(LineSeries::new(front.clone(), band))
+        );
+        for (n, s) in p.series.iter().enumerate() {
+            let colour = C[n % C.len()];
+            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(ok).map(clamp).collect();
+            tryd!(
+                path,
+                chart.draw_series(LineSeries::new(pts.clone(), colour.stroke_width(2)))
+            );
+            tryd!(
+                path,
+                chart.draw_series(pts.iter().map(|&q| Circle::new(q, 3, colour.filled())))
+            );
+        }
+        tryd!(
+            path,
+            chart.draw_series(
+                front
+                    .iter()
+                    .map(|&q| Circle::new(q, 6, BLACK.stroke_width(1)))
+            )
+        );
+    }
+    let lines = legend.split_evenly(((names.len() + 1).div_ceil(per_line), per_line));
+    for (k, area) in lines.iter().enumerate().take(names.len() + 1) {
+        if k < names.len() {
+            let colour = C[k % C.len()];
+            tryd!(
+                path,
+                area.draw(&PathElement::new(
+                    vec![(10, 12), (34, 12)],
+                    colour.stroke_width(2)
+                ))
+            );
+            tryd!(path, area.draw(&Circle::new((22, 12), 3, colour.filled())));
+            tryd!(
+                path,
+                area.draw(&Text::new(
+                    names[k].clone(),
+                    (40, 5),
+                    (FAMILY, 13).into_font()
+                ))
+            );
+        } else {
+            tryd!(
+                path,
+                area.draw(&PathElement::new(
+                    vec![(10, 12), (34, 12)],
+                    RGBColor(150, 150, 150).mix(0.45).stroke_width(9)
+                ))
+            );
+            tryd!(
+                path,
+                area.draw(&Circle::new((22, 12), 6, BLACK.stroke_width(1)))
+            );
+            tryd!(
+                path,
+                area.draw(&Text::new(
+                    "Pareto front (nothing cheaper is as accurate)",
+                    (40, 5),
+                    (FAMILY, 13).into_font()
+                ))
+            );
+        }
+    }
+    tryd!(path, root.present());
+    Ok(size)
+}

@@ -92,6 +92,23 @@ impl Domain {
     }
 }
 
+/// Face values of the gas solver's explicit convection.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Convection {
+    /// Min-mod TVD (Roe 1986; seed Section 3.1), second order where the field is smooth.
+    #[default]
+    Tvd,
+    /// First-order upwind: the upwind cell's value.
+    Upwind,
+}
+
+impl Convection {
+    pub fn is_tvd(&self) -> bool {
+        *self == Convection::Tvd
+    }
+}
+
 /// Gas (or liquid) model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -133,6 +150,12 @@ pub struct Gas {
     /// Solve the energy equation. An isothermal scene skips it.
     #[serde(default = "yes")]
     pub energy: bool,
+    /// Face values of the explicit convection terms (energy and momentum): `tvd` (min-mod, the
+    /// seed's scheme) or `upwind` (first order).
+    // Left out of the TOML when default, so scene texts (and the bed caches keyed on them)
+    // of earlier versions stay the same.
+    #[serde(default, skip_serializing_if = "Convection::is_tvd")]
+    pub convection: Convection,
     /// Gravity vector \[m/s2\].
     #[serde(default = "earth")]
     pub gravity: [f64; 3],

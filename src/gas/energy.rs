@@ -10,7 +10,7 @@
 use super::iccg::SolveStats;
 use super::layout::Layout;
 use super::solver::{GasSolver, MAX_CG};
-use super::tvd::face_value;
+use super::tvd::face;
 use super::GasError;
 
 /// eps k_eff / k_f for porosity `eps` (Syamlal and Gidaspow 1985).
@@ -23,6 +23,7 @@ impl GasSolver {
     #[inline(never)]
     pub(super) fn energy_step(&mut self, dt: f64) -> Result<SolveStats, GasError> {
         let lay = self.lay;
+        let conv = self.convection;
         let cp = self.cp;
         let kf = self.kf;
         let s = &self.state;
@@ -40,7 +41,7 @@ impl GasSolver {
                         let f = s.flux[a][i];
                         let lo2 = (xa >= 1).then(|| s.t[i - sa]);
                         let hi2 = (xa + 2 <= n + 1).then(|| s.t[i + 2 * sa]);
-                        let tf = face_value(f, lo2, s.t[i], s.t[i + sa], hi2);
+                        let tf = face(conv, f, lo2, s.t[i], s.t[i + sa], hi2);
                         w.face[a][i] = f * cp * tf;
                     }
                     if self.periodic[a] {

@@ -12,13 +12,14 @@ use super::boundary::Normal;
 use super::iccg::SolveStats;
 use super::layout::Layout;
 use super::solver::{GasSolver, MAX_CG};
-use super::tvd::face_value;
+use super::tvd::face;
 use super::GasError;
 
 impl GasSolver {
     #[inline(never)]
     pub(super) fn momentum_step(&mut self, dt: f64) -> Result<[Option<SolveStats>; 3], GasError> {
         let lay = self.lay;
+        let conv = self.convection;
         let mu = self.mu;
         let s = &self.state;
         let w = &mut self.w;
@@ -92,7 +93,8 @@ impl GasSolver {
                         // --- convection along a (through the cell centres L and R)
                         let top = if per_a { na + 1 } else { na };
                         let f_r = 0.5 * (s.flux[a][i] + s.flux[a][i + sa]);
-                        let v_r = face_value(
+                        let v_r = face(
+                            conv,
                             f_r,
                             Some(u[i - sa]),
                             u[i],
@@ -100,7 +102,8 @@ impl GasSolver {
                             (xa + 2 <= top).then(|| u[i + 2 * sa]),
                         );
                         let f_l = 0.5 * (s.flux[a][i - sa] + s.flux[a][i]);
-                        let v_l = face_value(
+                        let v_l = face(
+                            conv,
                             f_l,
                             (xa >= 2).then(|| u[i - 2 * sa]),
                             u[i - sa],
@@ -136,7 +139,8 @@ impl GasSolver {
                                 * (s.eps[cl] + s.eps[cr] + s.eps[cl - st] + s.eps[cr - st]);
                             // convection through the +t and -t edges
                             let fe_hi = 0.5 * (s.flux[t][cl] + s.flux[t][cr]);
-                            let ve_hi = face_value(
+                            let ve_hi = face(
+                                conv,
                                 fe_hi,
                                 Some(u[i - st]),
                                 u[i],
@@ -144,7 +148,8 @@ impl GasSolver {
                                 (xt + 2 <= nt + 1).then(|| u[i + 2 * st]),
                             );
                             let fe_lo = 0.5 * (s.flux[t][cl - st] + s.flux[t][cr - st]);
-                            let ve_lo = face_value(
+                            let ve_lo = face(
+                                conv,
                                 fe_lo,
                                 (xt >= 2).then(|| u[i - 2 * st]),
                                 u[i - st],

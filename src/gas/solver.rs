@@ -235,6 +235,8 @@ pub struct GasSolver {
     pub(super) energy: bool,
     /// The initial gas temperature, the reference of `GasState::boundary_turnover` \[K\].
     pub(super) t_ref: f64,
+    /// Convection face values (`gas.convection`).
+    pub(super) convection: super::tvd::Convection,
     pub(super) dt_fluid: f64,
     pub(super) periodic: [bool; 3],
     /// A pressure outlet exists (else a constant-density pressure is pinned).
@@ -397,6 +399,7 @@ impl GasSolver {
             tol: g.tolerance,
             energy: g.energy,
             t_ref: g.temperature,
+            convection: g.convection,
             dt_fluid: scene.time.dt_fluid,
             periodic,
             has_outlet,
