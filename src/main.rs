@@ -166,6 +166,21 @@ enum Bench {
         #[arg(long, default_value = "bench-out/skips")]
         out: PathBuf,
     },
+    /// Work-precision diagrams (wall time against error, log-log, Pareto front), CSV + PNG:
+    /// a packed bed (Scene A, reduced) against Schumann over cell size, fluid and macro step,
+    /// kernel width and convection scheme; any other scene against a tight reference over every
+    /// coupling scheme at h = 1, 2, 4, 8 dt_fluid.
+    Precision {
+        scene: Option<String>,
+        /// Simulated time (Scene A default 1.2 s; otherwise the scene's).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Scene A: lattice layers along the flow of the reduced bed.
+        #[arg(long, default_value_t = 50)]
+        layers: usize,
+        #[arg(long, default_value = "bench-out/precision")]
+        out: PathBuf,
+    },
     /// Iterations per macro step of the iterative scheme: constant, Aitken and IQN-ILS side by side.
     Iterations {
         scene: Option<String>,
@@ -351,6 +366,20 @@ fn main() -> ExitCode {
                 &out,
             )
             .map(|_| ()),
+            Bench::Precision {
+                scene,
+                t_end,
+                layers,
+                out,
+            } => hotbed::bench::precision::bench(
+                scene.as_deref().unwrap_or("scene_a"),
+                &out,
+                t_end,
+                hotbed::bench::precision::SceneAReduction {
+                    layers,
+                    ..Default::default()
+                },
+            ),
             Bench::Coupling { scene, t_end } => {
                 hotbed::bench::coupling_study(scene.as_deref().unwrap_or("default"), t_end)
             }
