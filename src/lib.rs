@@ -25,6 +25,7 @@ pub mod report;
 pub mod run;
 pub mod scene;
 pub mod ssp;
+pub mod stages;
 pub mod start_values;
 pub mod units;
 pub mod validate;

@@ -138,6 +138,16 @@ enum Bench {
         #[arg(long, default_value = "euler")]
         integrator: String,
     },
+    /// A Scene B preset through the coupled path on its prepared bed: FMUs + master, in
+    /// process, and the DEM alone with frozen gas fields, side by side, with stage shares.
+    Coupled {
+        /// A preset (default: the 3 mm Scene B, 900 K at 17.55 kg/(m2 s)).
+        scene: Option<String>,
+        #[arg(long, default_value_t = 200)]
+        macro_steps: usize,
+        #[arg(long, default_value_t = 2)]
+        threads: usize,
+    },
     /// The cost of the FMI boundary: the same scene through the FMUs and in process.
     Overhead {
         scene: Option<String>,
@@ -164,21 +174,6 @@ enum Bench {
         #[arg(long, default_value_t = 3)]
         reps: usize,
         #[arg(long, default_value = "bench-out/skips")]
-        out: PathBuf,
-    },
-    /// Work-precision diagrams (wall time against error, log-log, Pareto front), CSV + PNG:
-    /// a packed bed (Scene A, reduced) against Schumann over cell size, fluid and macro step,
-    /// kernel width and convection scheme; any other scene against a tight reference over every
-    /// coupling scheme at h = 1, 2, 4, 8 dt_fluid.
-    Precision {
-        scene: Option<String>,
-        /// Simulated time (Scene A default 1.2 s; otherwise the scene's).
-        #[arg(long)]
-        t_end: Option<f64>,
-        /// Scene A: lattice layers along the flow of the reduced bed.
-        #[arg(long, default_value_t = 50)]
-        layers: usize,
-        #[arg(long, default_value = "bench-out/precision")]
         out: PathBuf,
     },
     /// Iterations per macro step of the iterative scheme: constant, Aitken and IQN-ILS side by side.
@@ -342,6 +337,15 @@ fn main() -> ExitCode {
                 liggghts_data.as_deref(),
                 &integrator,
             ),
+            Bench::Coupled {
+                scene,
+                macro_steps,
+                threads,
+            } => hotbed::bench::coupled::bench(&hotbed::bench::coupled::Options {
+                scene: scene.unwrap_or_else(|| "scene_b_d3_t900_f17.55".into()),
+                macro_steps,
+                threads,
+            }),
             Bench::Overhead { scene, t_end } => {
                 hotbed::bench::overhead(scene.as_deref().unwrap_or("default"), t_end)
             }
@@ -366,20 +370,6 @@ fn main() -> ExitCode {
                 &out,
             )
             .map(|_| ()),
-            Bench::Precision {
-                scene,
-                t_end,
-                layers,
-                out,
-            } => hotbed::bench::precision::bench(
-                scene.as_deref().unwrap_or("scene_a"),
-                &out,
-                t_end,
-                hotbed::bench::precision::SceneAReduction {
-                    layers,
-                    ..Default::default()
-                },
-            ),
             Bench::Coupling { scene, t_end } => {
                 hotbed::bench::coupling_study(scene.as_deref().unwrap_or("default"), t_end)
             }

@@ -103,9 +103,13 @@ pub struct PrepReport {
     pub samples: Vec<[f64; 3]>,
 }
 
-/// The scene of the preparation: the nozzles blow the background gas; no output.
+/// The scene of the preparation: the nozzles blow the background gas; no output; the DEM
+/// step is the contact-time limit t_c/10 of the seed (or the run's step, if smaller): the
+/// preparation only has to reach a steady bed, and the run's own finer step (t_c/38 for the
+/// 3 mm preset) would cost 3-4x the time for it.
 pub fn preparation_scene(scene: &Scene, p: &Preparation) -> Scene {
     let mut s = scene.clone();
+    s.time.dem_substeps = contact_limited_substeps(scene);
     for n in s.gas.nozzles.iter_mut() {
         n.velocity = n.velocity_after;
         n.temperature = n.temperature_after;
@@ -118,6 +122,33 @@ pub fn preparation_scene(scene: &Scene, p: &Preparation) -> Scene {
     s.preparation = None;
     s.name = format!("{}_preparation", scene.name);
     s
+}
+
+/// The fewest DEM steps per fluid step with a DEM step <= t_c/10 for the smallest particle
+/// pair (never more than the scene's own `dem_substeps`).
+pub fn contact_limited_substeps(scene: &Scene) -> usize {
+    let sp = &scene.particles;
+    let d_min = sp
+        .size_distribution
+        .iter()
+        .filter(|p| p[1] > 0.0)
+        .map(|p| p[0])
+        .fold(f64::INFINITY, f64::min)
+        .min(if sp.size_distribution.is_empty() {
+            sp.diameter
+        } else {
+            f64::INFINITY
+        });
+    let m = sp.density * std::f64::consts::PI / 6.0 * d_min.powi(3);
+    let t_c = crate::dem::solver::DemParams::from_scene(scene)
+        .contact
+        .contact_time(0.5 * m);
+    let n = (scene.time.dt_fluid / (0.1 * t_c)).ceil();
+    if n.is_finite() && n >= 1.0 {
+        (n as usize).min(scene.time.dem_substeps)
+    } else {
+        scene.time.dem_substeps
+    }
 }
 
 /// Height below which 99 % of the solid volume lies \[m\] and the mean porosity below it.
@@ -290,8 +321,8 @@ fn report(
         time_s: t,
         wall_seconds: 0.0,
         criterion: format!(
-            "from t >= {} s, every {} s sample of the last {} s within {} (relative) of the window mean, bed height and pressure drop both",
-            p.min_time, p.sample, p.window, p.tolerance
+            "from t >= {} s, every {} s sample of the last {} s within {} (relative) of the window mean, bed height and pressure drop both; DEM step {:e} s (t_c/10 limit)",
+            p.min_time, p.sample, p.window, p.tolerance, s.time.dt_dem()
         ),
         bed_height_m: height,
         bed_porosity: porosity,

@@ -13,6 +13,7 @@ use crate::master::schemes::scheme_from_name;
 use crate::master::unit::{real_blocks, vr_of, CoSimUnit, FmuUnit};
 use crate::master::{FmuInstance, MasterError};
 use crate::scene::Scene;
+use crate::stages::Stage;
 use modeldescription::BaseType;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -97,6 +98,9 @@ pub struct Record {
     pub interrupted: Option<String>,
     /// Whether series.csv on disk already holds every row (else it is written from `rows`).
     pub series_on_disk: bool,
+    /// Wall time per stage of this invocation's stepping loop (see [`crate::stages`]; through
+    /// FMUs only the master's stages are seen).
+    pub stages: crate::stages::Times,
 }
 
 /// CPU time (user + system) of this process so far \[s\], from /proc/self/stat (0 elsewhere).
@@ -247,6 +251,7 @@ pub fn run_units(
     let scene = effective_scene(scene, opts)?;
     let out = out.to_path_buf();
     let grid = scene.domain.grid();
+    let units = crate::master::timed::Timed::all(units);
     let mut sys = System {
         links: Connections::by_name(&units)?,
         units,
@@ -354,6 +359,7 @@ pub fn run_units(
         .checkpoint_interval
         .unwrap_or(scene.output.checkpoint_interval);
     let start = std::time::Instant::now();
+    let stages0 = crate::stages::Times::now();
     let cpu0 = cpu_seconds();
     let mut last_ck = std::time::Instant::now();
     let _poll = crate::interrupt::PollGuard::new();
@@ -404,7 +410,7 @@ pub fn run_units(
         rec.steps = n + 1;
         if (n + 1) % series_every == 0 || n + 1 == n_steps {
             let row = probe.row(&mut sys, t1)?;
-            series.push(&row);
+            crate::stages::time(Stage::Output, || series.push(&row));
             rec.rows.push(row);
         }
         while let Some(&ts) = snapshot_times.first() {
@@ -440,7 +446,7 @@ pub fn run_units(
             bar.set_position(n as u64);
             bar.set_message(format!("{t1:.4} s"));
         }
-        progress.tick(n + 1, t1);
+        crate::stages::time(Stage::Output, || progress.tick(n + 1, t1));
     }
     bar.finish_and_clear();
     if checkpoints {
@@ -448,6 +454,7 @@ pub fn run_units(
     }
     rec.wall_seconds = master0.wall_seconds + start.elapsed().as_secs_f64();
     rec.cpu_seconds = master0.cpu_seconds + cpu_seconds() - cpu0;
+    rec.stages = crate::stages::Times::since(&stages0);
     rec.last = Some(probe.frame(&mut sys, time_at(n_steps))?);
     for u in sys.units.iter_mut() {
         u.terminate()?;
@@ -570,9 +577,21 @@ struct Checkpointer {
 
 impl Checkpointer {
     fn write(&mut self, scene: &Scene, h: f64, sys: &mut System, rec: &mut Record, step: usize) {
-        if !self.enabled {
-            return;
+        if self.enabled {
+            crate::stages::time(Stage::Checkpoint, || {
+                self.write_now(scene, h, sys, rec, step)
+            });
         }
+    }
+
+    fn write_now(
+        &mut self,
+        scene: &Scene,
+        h: f64,
+        sys: &mut System,
+        rec: &mut Record,
+        step: usize,
+    ) {
         let states: Result<Vec<(String, Vec<u8>)>, _> = sys
             .units
             .iter_mut()
@@ -912,6 +931,18 @@ pub fn write_outputs(
         "write_failures": rec.write_failures,
         "cpu_seconds": rec.cpu_seconds,
     });
+    summary["stages"] = rec
+        .stages
+        .entries()
+        .into_iter()
+        .map(|(name, sec, calls)| {
+            (
+                name.to_string(),
+                serde_json::json!({"seconds": sec, "calls": calls}),
+            )
+        })
+        .collect::<serde_json::Map<_, _>>()
+        .into();
     if let Some(r) = crate::export::preparation_report(scene) {
         summary["preparation"] = serde_json::json!({
             "criterion": r.criterion,

@@ -129,6 +129,15 @@ fn fmi2_4_2_3_failed_step_leaves_time_and_state_as_before() {
     assert!(d.do_step(0.0, H, &log).is_err());
     assert_eq!(d.time(), 0.0, "DEM time unchanged");
     assert_eq!(bincode::serialize(&d.save_state()).unwrap(), before);
+    // With noSetFMUStatePriorToCurrentPoint = true the DEM keeps no rollback copy: the failed
+    // step is still reported, the particles are left part-way, and the master's saved state
+    // (the way on after fmi2Error, FMI 2.0 §2.1.3) restores them exactly.
+    let saved = d.save_state();
+    d.set_no_set_prior(true);
+    assert!(d.do_step(0.0, H, &log).is_err());
+    assert_ne!(bincode::serialize(&d.save_state()).unwrap(), before);
+    d.restore_state(&saved).unwrap();
+    assert_eq!(bincode::serialize(&d.save_state()).unwrap(), before);
 }
 
 /// The DEM's heat fields are exponential-exact for the communication step the master takes,

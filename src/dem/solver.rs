@@ -25,6 +25,7 @@ use super::particles::Particles;
 use super::vec3::*;
 use super::DemError;
 use crate::scene::{Integrator, Scene};
+use crate::stages::Stage;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
@@ -494,6 +495,10 @@ impl DemSolver {
 
     /// Force a neighbour-list rebuild (and spatial re-sort) now.
     pub fn rebuild(&mut self) {
+        crate::stages::time(Stage::NeighbourRebuild, || self.rebuild_now());
+    }
+
+    fn rebuild_now(&mut self) {
         let g = self.search_box();
         let perm = self.list.rebuild(&mut self.particles, &g);
         self.moved = None;
@@ -541,7 +546,7 @@ impl DemSolver {
     /// Forces, then the integrator's update of each particle in the same pass.
     fn forces_then(&mut self, after: After) -> Result<Option<usize>, DemError> {
         let ContactModel::LinearSpringDashpot(law) = self.params.contact.clone();
-        self.forces_then_with(&law, after)
+        crate::stages::time(Stage::ForcePass, || self.forces_then_with(&law, after))
     }
 
     /// The force pass, chunk by chunk (see [`super::neighbour`]): the even chunks in parallel,
@@ -704,6 +709,10 @@ impl DemSolver {
     /// v += F/m h, w += T/I h, then x += v dt for every particle (one pass); the first particle
     /// outside the box, if any.
     fn kick_drift(&mut self, h: f64, dt: f64) -> Option<usize> {
+        crate::stages::time(Stage::Integration, || self.kick_drift_now(h, dt))
+    }
+
+    fn kick_drift_now(&mut self, h: f64, dt: f64) -> Option<usize> {
         let size = self.params.size;
         let p = &mut self.particles;
         let (f, t, im, ii) = (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia);
@@ -797,9 +806,12 @@ impl DemSolver {
 
     /// The kernel stencils of the current positions, computed if the cache is stale.
     fn refresh_stencils(&mut self) {
-        if self.stencils_current() {
-            return;
+        if !self.stencils_current() {
+            crate::stages::time(Stage::KernelStencils, || self.compute_stencils());
         }
+    }
+
+    fn compute_stencils(&mut self) {
         let k = &self.kernel;
         let x = &self.particles.x;
         let blocks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = x
@@ -867,6 +879,10 @@ impl DemSolver {
     /// and store what the drag needs; returns the interpolated gas temperature per particle.
     fn interpolate_gas(&mut self, gas: &GasFields) -> Vec<f64> {
         self.refresh_stencils();
+        crate::stages::time(Stage::InterpolateGas, || self.interpolate_now(gas))
+    }
+
+    fn interpolate_now(&mut self, gas: &GasFields) -> Vec<f64> {
         let porosity = &self.stencils.porosity;
         let grad = self.kernel.gradient(&gas.p);
         let n = self.particles.len();
@@ -927,6 +943,11 @@ impl DemSolver {
     /// `dt_macro`; also fixes the particle heat rates used by the next [`DemSolver::advance`].
     pub fn coupling_fields(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
         let _ = self.interpolate_gas(gas);
+        crate::stages::time(Stage::CouplingFields, || self.map_coupling(gas, dt_macro))
+    }
+
+    /// [`DemSolver::coupling_fields`] after the interpolation.
+    fn map_coupling(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
         let g = self.kernel.grid;
         let vc = g.cell_volume();
         let mut out = CouplingFields::empty(g.cells());
@@ -988,11 +1009,13 @@ impl DemSolver {
                 let p = &mut self.particles;
                 let rate = &self.heat_rate;
                 let mass = &p.mass;
-                p.temperature
-                    .par_iter_mut()
-                    .enumerate()
-                    .with_min_len(BLOCK)
-                    .for_each(|(i, t)| *t += rate[i] * h / (mass[i] * cp) * (t_f[i] - *t));
+                crate::stages::time(Stage::ParticleHeat, || {
+                    p.temperature
+                        .par_iter_mut()
+                        .enumerate()
+                        .with_min_len(BLOCK)
+                        .for_each(|(i, t)| *t += rate[i] * h / (mass[i] * cp) * (t_f[i] - *t))
+                });
             }
             None => self.gas = GasAtParticles::default(),
         }

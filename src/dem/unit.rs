@@ -28,6 +28,7 @@ use super::solver::DemSolver;
 use super::vtk::write_vtk;
 use crate::interface::{self, Start, DEM_TO_GAS, GAS_TO_DEM, SHARED};
 use crate::scene::{FluidModel, Scene};
+use crate::stages::Stage;
 use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, VarType, Variability};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -134,6 +135,9 @@ pub struct DemUnit {
     scene_text: String,
     core: DemCore,
     initial: DemCore,
+    /// The coming step's noSetFMUStatePriorToCurrentPoint: when true no rollback copy of the
+    /// state is taken (a full copy per step cost ~5 % of a coupled run).
+    no_set_prior: bool,
 }
 
 /// The coupling inputs in table order.
@@ -300,6 +304,7 @@ impl DemUnit {
             scene_text,
             initial: core.clone(),
             core,
+            no_set_prior: false,
         })
     }
 
@@ -517,7 +522,10 @@ impl Unit for DemUnit {
         }
         let grid = self.scene.domain.grid();
         self.core.inputs.validate(&grid)?;
-        let backup = self.core.clone();
+        // The rollback copy, unless the master promised never to go back (then an error leaves
+        // the particles part-way, which FMI 2.0 allows after fmi2Error).
+        let backup = (!self.no_set_prior)
+            .then(|| crate::stages::time(Stage::StateBackup, || self.core.clone()));
         let c = &mut self.core;
         if (h - c.outputs_dt).abs() > 1e-9 * h {
             // Rates built for outputs_dt used over h: the fraction of the particle-gas
@@ -548,12 +556,18 @@ impl Unit for DemUnit {
             c.outputs = c.solver.coupling_fields(&c.inputs, h);
             c.outputs_dt = h;
             c.time = t + h;
-            r = self.write_snapshots();
+            r = crate::stages::time(Stage::Snapshots, || self.write_snapshots());
         }
         if r.is_err() {
-            self.core = backup;
+            if let Some(b) = backup {
+                self.core = b;
+            }
         }
         r
+    }
+
+    fn set_no_set_prior(&mut self, no_set_prior: bool) {
+        self.no_set_prior = no_set_prior;
     }
 
     fn reset(&mut self, _log: &Log) -> UnitResult {

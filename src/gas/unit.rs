@@ -405,7 +405,9 @@ impl Unit for GasUnit {
                 }
             }
             // the unit's backup covers the whole communication step
-            match self.gas.step_unguarded(dt) {
+            match crate::stages::time(crate::stages::Stage::GasStep, || {
+                self.gas.step_unguarded(dt)
+            }) {
                 Ok(st) => self.last = st,
                 Err(e) => {
                     let _ = self.gas.set_state(&backup);

@@ -20,6 +20,9 @@ pub struct InProcess<U: Unit> {
     states: Vec<Option<U::State>>,
     /// The stopTime of `setup`, checked by `do_step` as the FMI shell does.
     stop: Option<f64>,
+    /// noSetFMUStatePriorToCurrentPoint for `do_step` (true unless a scheme may roll back, as
+    /// for an FMU instance).
+    no_set_prior: bool,
 }
 
 impl<U: Unit> InProcess<U> {
@@ -50,6 +53,7 @@ impl<U: Unit> InProcess<U> {
             log,
             states: Vec::new(),
             stop: None,
+            no_set_prior: true,
         })
     }
 
@@ -226,9 +230,13 @@ impl<U: Unit> CoSimUnit for InProcess<U> {
                 ));
             }
         }
+        self.unit.set_no_set_prior(self.no_set_prior);
         self.unit
             .do_step(t, h, &self.log)
             .map_err(|m| err(&self.name, "do_step", m))
+    }
+    fn set_may_roll_back(&mut self, may: bool) {
+        self.no_set_prior = !may;
     }
     fn save(&mut self) -> Result<SavedState, FmuError> {
         let s = self.unit.save_state();

@@ -6,6 +6,7 @@ pub mod coupling;
 pub mod fmu;
 pub mod inprocess;
 pub mod schemes;
+pub mod timed;
 pub mod unit;
 
 pub use coupling::{Connections, System};

@@ -888,7 +888,7 @@ pub unsafe fn do_step<U: Unit>(
     c: fmi2Component,
     current: fmi2Real,
     h: fmi2Real,
-    _no_set_prior: fmi2Boolean,
+    no_set_prior: fmi2Boolean,
 ) -> fmi2Status {
     unsafe {
         with_instance::<U>(c, "fmi2DoStep", allowed::DO_STEP, |inst| {
@@ -929,6 +929,7 @@ pub unsafe fn do_step<U: Unit>(
                     ));
                 }
             }
+            inst.unit.set_no_set_prior(no_set_prior != fmi2False);
             inst.unit
                 .do_step(current, h, &inst.log)
                 .map_err(|e| Fail::Unit(format!("step {current} + {h} failed: {e}")))?;

@@ -85,8 +85,16 @@ pub trait Unit: Sized + Send + 'static {
 
     /// Advance from `t` (equal to [`Unit::time`], checked by the shell) by `h > 0`, which
     /// ends at or before the stopTime of fmi2SetupExperiment (checked by the shell).
-    /// On `Err` the unit's state must be as it was before the call.
+    /// On `Err` the unit's state must be as it was before the call, unless the last
+    /// [`Unit::set_no_set_prior`] said `true`: then the state may be left part-way (FMI 2.0
+    /// §2.1.3: after fmi2Error only fmi2SetFMUstate, fmi2Reset and fmi2FreeInstance continue,
+    /// and the master has promised not to go back to an earlier state).
     fn do_step(&mut self, t: f64, h: f64, log: &Log) -> UnitResult;
+
+    /// The noSetFMUStatePriorToCurrentPoint of the coming fmi2DoStep (the shell calls this
+    /// before every [`Unit::do_step`]). A unit may skip its rollback copy of the state when it
+    /// is `true`; the default ignores it.
+    fn set_no_set_prior(&mut self, _no_set_prior: bool) {}
 
     /// fmi2Terminate: the simulation is over (flush output files, ...). Getters stay usable.
     fn terminate(&mut self, _log: &Log) -> UnitResult {
