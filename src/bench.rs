@@ -1,6 +1,7 @@
 //! `hotbed bench ...`: benchmarks that print figures (nothing here is asserted).
 
 pub mod coupled;
+pub mod precision;
 pub mod skips;
 pub mod stability;
 
@@ -114,65 +115,13 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Relative L2 difference of a field.
-fn rel_l2(a: &[f64], b: &[f64]) -> f64 {
-    let num: f64 = a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum();
-    let den: f64 = b.iter().map(|y| y * y).sum();
-    (num / den.max(1e-300)).sqrt()
-}
-
-/// `hotbed bench coupling`: each scheme at several macro steps against a tight reference
-/// (iterative coupling at the fluid step, tolerance 1e-8, at most 20 iterations).
+/// `hotbed bench coupling`: each scheme at several macro steps against a tight reference, as a
+/// table: the Scene B sweep of [`precision`] (without its diagrams).
 pub fn coupling_study(scene: &str, t_end: f64) -> Result<(), String> {
-    let mut s = crate::presets::load(scene).map_err(|e| e.to_string())?;
-    let dt = s.time.dt_fluid;
-    let mut reference = s.clone();
-    reference.coupling.tolerance = 1e-8;
-    reference.coupling.max_iterations = 20;
-    let mut o = opts("hotbed-coupling-ref", true, t_end);
-    o.scheme = Some("iterative".into());
-    o.macro_step = Some(dt);
-    let r = run_scene(&reference, &o).map_err(|e| e.to_string())?;
-    let rf = r.last.ok_or("reference run recorded nothing")?;
-    println!("coupling study on `{}` to t = {t_end} s; reference: iterative, h = dt_fluid = {dt} s, tol 1e-8, at most 20 iterations ({:.2} s)", s.name, r.wall_seconds);
-    println!(
-        "{:<26} {:>10} {:>12} {:>12} {:>9} {:>8}",
-        "scheme", "h [s]", "err T_gas", "err eps", "time [s]", "iters"
-    );
-    for scheme in [
-        "jacobi",
-        "gauss_seidel_dem_first",
-        "gauss_seidel_gas_first",
-        "iterative",
-    ] {
-        for m in [1usize, 2, 4, 8] {
-            let h = dt * m as f64;
-            s.coupling.tolerance = 1e-5;
-            let mut o = opts("hotbed-coupling-run", true, t_end);
-            o.scheme = Some(scheme.into());
-            o.macro_step = Some(h);
-            match run_scene(&s, &o) {
-                Ok(run) => {
-                    let f = run.last.ok_or("run recorded nothing")?;
-                    let it = run.coupling_iterations.iter().sum::<usize>() as f64
-                        / run.coupling_iterations.len().max(1) as f64;
-                    let t_ref: Vec<f64> = rf.t_gas.iter().map(|t| t - s.gas.temperature).collect();
-                    let t_run: Vec<f64> = f.t_gas.iter().map(|t| t - s.gas.temperature).collect();
-                    println!(
-                        "{:<26} {:>10.2e} {:>12.3e} {:>12.3e} {:>9.2} {:>8.2}",
-                        scheme,
-                        h,
-                        rel_l2(&t_run, &t_ref),
-                        rel_l2(&f.porosity, &rf.porosity),
-                        run.wall_seconds,
-                        it
-                    );
-                }
-                Err(e) => println!("{scheme:<26} {h:>10.2e} failed: {e}"),
-            }
-        }
-    }
-    println!("errors: relative L2 over cells of (T_gas - T_init) and of porosity, at t_end");
+    let s = crate::presets::load(scene).map_err(|e| e.to_string())?;
+    let sweep = precision::scene_b_sweep(&s, t_end, &[], &precision::B_MACRO_STEPS, true)?;
+    let keys: Vec<&str> = sweep.metrics.iter().map(|m| m.key).collect();
+    println!("columns: wall time, then {}", keys.join(", "));
     Ok(())
 }
 

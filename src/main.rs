@@ -163,6 +163,21 @@ enum Bench {
         #[arg(long, default_value = "out/stability")]
         out: PathBuf,
     },
+    /// Work-precision diagrams (wall time against error, log-log, Pareto front), CSV + PNG:
+    /// a packed bed (Scene A, reduced) against Schumann over cell size, fluid and macro step,
+    /// kernel width and convection scheme; any other scene against a tight reference over every
+    /// coupling scheme at h = 1, 2, 4, 8 dt_fluid.
+    Precision {
+        scene: Option<String>,
+        /// Simulated time (Scene A default 1.2 s; otherwise the scene's).
+        #[arg(long)]
+        t_end: Option<f64>,
+        /// Scene A: lattice layers along the flow of the reduced bed.
+        #[arg(long, default_value_t = 50)]
+        layers: usize,
+        #[arg(long, default_value = "bench-out/precision")]
+        out: PathBuf,
+    },
     /// Time saved by each skip (fixed particles, energy off, constant density, one unit
     /// alone, neighbour rebuilds at half skin) against the full model on the same scene, with
     /// the result difference each causes (table + CSV). SCENE: the tiny test scene by default.
@@ -358,6 +373,20 @@ fn main() -> ExitCode {
                 t_end,
                 tolerance,
             } => hotbed::bench::iterations(scene.as_deref().unwrap_or("default"), t_end, tolerance),
+            Bench::Precision {
+                scene,
+                t_end,
+                layers,
+                out,
+            } => hotbed::bench::precision::bench(
+                scene.as_deref().unwrap_or("scene_a"),
+                &out,
+                t_end,
+                hotbed::bench::precision::SceneAReduction {
+                    layers,
+                    ..Default::default()
+                },
+            ),
             Bench::Skips {
                 scene,
                 t_end,
