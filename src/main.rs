@@ -393,7 +393,9 @@ fn main() -> ExitCode {
                 reps,
                 out,
             } => hotbed::bench::skips::bench(
-                scene.as_deref().unwrap_or(hotbed::bench::skips::DEFAULT_SCENE),
+                scene
+                    .as_deref()
+                    .unwrap_or(hotbed::bench::skips::DEFAULT_SCENE),
                 t_end,
                 reps,
                 &out,

@@ -5,7 +5,7 @@
 
 use super::unit::{blocks, resolve, Block, CoSimUnit};
 use super::MasterError;
-use modeldescription::{BaseType, Causality};
+use modeldescription::{BaseType, Causality, ModelDescription, VariableKind};
 
 /// The values a non-Real link carries.
 #[derive(Clone, Debug, PartialEq)]
@@ -35,6 +35,48 @@ pub struct Link {
     pub has_previous: bool,
     /// The value of an Integer, Boolean or String link.
     pub discrete: Discrete,
+    /// Per element of a Real link, the receiving input's declared `[min, max]` (empty when it
+    /// declares none): values the master makes up (extrapolated, relaxed, quasi-Newton) are
+    /// kept within them, as the unit would refuse anything outside.
+    pub bounds: Vec<(f64, f64)>,
+}
+
+impl Link {
+    /// Clamp `v` (this link's values) to the receiving input's declared range.
+    pub fn keep_in_bounds(&self, v: &mut [f64]) {
+        for (x, &(lo, hi)) in v.iter_mut().zip(&self.bounds) {
+            *x = x.clamp(lo, hi);
+        }
+    }
+}
+
+/// The declared `[min, max]` of each of `vrs` (Real variables of `md`); empty if none is bounded.
+fn declared_bounds(md: &ModelDescription, vrs: &[u32]) -> Vec<(f64, f64)> {
+    let declared: std::collections::HashMap<u32, (f64, f64)> = md
+        .model_variables
+        .iter()
+        .filter_map(|v| match &v.kind {
+            VariableKind::Real(a) if a.min.is_some() || a.max.is_some() => Some((
+                v.value_reference,
+                (
+                    a.min.unwrap_or(f64::NEG_INFINITY),
+                    a.max.unwrap_or(f64::INFINITY),
+                ),
+            )),
+            _ => None,
+        })
+        .collect();
+    if !vrs.iter().any(|vr| declared.contains_key(vr)) {
+        return Vec::new();
+    }
+    vrs.iter()
+        .map(|vr| {
+            declared
+                .get(vr)
+                .copied()
+                .unwrap_or((f64::NEG_INFINITY, f64::INFINITY))
+        })
+        .collect()
 }
 
 /// All links of a coupled system.
@@ -118,7 +160,13 @@ impl Connections {
                 BaseType::Boolean => (Vec::new(), Discrete::Boolean(vec![false; n])),
                 BaseType::String => (Vec::new(), Discrete::String(vec![String::new(); n])),
             };
+            let bounds = if o.ty == BaseType::Real {
+                declared_bounds(units[*b].description(), &i.vrs())
+            } else {
+                Vec::new()
+            };
             links.push(Link {
+                bounds,
                 from: *a,
                 to: *b,
                 from_name: out_name.clone(),
@@ -177,6 +225,8 @@ impl Connections {
                 Discrete::None if extrapolate && l.has_previous => {
                     scratch.clear();
                     scratch.extend(l.value.iter().zip(&l.previous).map(|(v, p)| 2.0 * v - p));
+                    // A porosity of 0.99 rising by 0.02 extrapolates past 1.
+                    l.keep_in_bounds(scratch);
                     u.set_real(&l.to_vrs, scratch)?;
                 }
                 Discrete::None => u.set_real(&l.to_vrs, &l.value)?,

@@ -207,6 +207,12 @@ impl Scheme for Iterative {
                         }
                     }
                 }
+                // A quasi-Newton step can leave the inputs' declared range, and even a convex
+                // combination can round to -1e-17 below a bound of 0: keep each value within
+                // what the receiving unit accepts (the unit would refuse it).
+                for (&li, xv) in real.iter().zip(x.iter_mut()) {
+                    sys.links.links[li].keep_in_bounds(xv);
+                }
                 r_prev = Some(r);
             }
             Ok::<(), MasterError>(())
