@@ -78,6 +78,14 @@ pub fn bench(o: &Options) -> Result<(), String> {
     }
     let dem_alone = w.elapsed().as_secs_f64();
     let st_dem = Times::since(&t1);
+    // `bench dem`'s measure: the same particles with no gas at all (no mapping to the grid;
+    // over these few milliseconds the bed barely moves under gravity).
+    let mut bare = core.solver.clone();
+    let w = std::time::Instant::now();
+    for _ in 0..o.macro_steps {
+        bare.advance(h, None).map_err(|e| e.to_string())?;
+    }
+    let dem_bare = w.elapsed().as_secs_f64();
 
     let fmu = run(&scene, false, t_end, &tmp.path().join("fmu"))?;
     let st_fmu = fmu.stages.clone();
@@ -88,28 +96,32 @@ pub fn bench(o: &Options) -> Result<(), String> {
         scene.name, o.macro_steps, scene.coupling.scheme, o.threads
     );
     println!(
-        "{:<36} {:>9} {:>18} {:>13}",
-        "path", "wall [s]", "particle-steps/s", "vs DEM alone"
+        "{:<36} {:>9} {:>18} {:>13} {:>13}",
+        "path", "wall [s]", "particle-steps/s", "vs DEM alone", "vs bench dem"
     );
     let rate = |s: f64| per_run / s;
     for (label, s) in [
+        ("DEM alone, no gas (bench dem)", dem_bare),
         ("DEM alone, gas fields frozen", dem_alone),
         ("in process (units called directly)", inproc.wall_seconds),
         ("FMUs + master", fmu.wall_seconds),
     ] {
         println!(
-            "{label:<36} {s:>9.2} {:>18.3e} {:>12.1} %",
+            "{label:<36} {s:>9.2} {:>18.3e} {:>12.1} % {:>12.1} %",
             rate(s),
-            100.0 * dem_alone / s
+            100.0 * dem_alone / s,
+            100.0 * dem_bare / s
         );
     }
     let ck_in = st_in.get(Stage::Checkpoint).0;
     let ck_fmu = st_fmu.get(Stage::Checkpoint).0;
     println!(
         "without the start and end checkpoints ({ck_in:.2} s in process, {ck_fmu:.2} s through FMUs): \
-         in process {:.1} %, FMUs {:.1} % of the DEM alone",
+         in process {:.1} % / {:.1} %, FMUs {:.1} % / {:.1} % of the DEM alone with gas / without",
         100.0 * dem_alone / (inproc.wall_seconds - ck_in),
-        100.0 * dem_alone / (fmu.wall_seconds - ck_fmu)
+        100.0 * dem_bare / (inproc.wall_seconds - ck_in),
+        100.0 * dem_alone / (fmu.wall_seconds - ck_fmu),
+        100.0 * dem_bare / (fmu.wall_seconds - ck_fmu)
     );
     println!();
     println!(

@@ -267,10 +267,18 @@ const STAGE: usize = 64;
 #[derive(Clone, Debug, Default)]
 struct Stencils {
     key: Option<(u64, u64, usize)>,
+    /// One per [`BLOCK`] particles, filled in parallel and kept between refreshes (no
+    /// reallocation, no serial concatenation).
+    blocks: Vec<StencilBlock>,
+    porosity: Vec<f64>,
+}
+
+/// The stencils of one block of particles: particle k's cells are `cell[start[k]..start[k+1]]`.
+#[derive(Clone, Debug, Default)]
+struct StencilBlock {
     start: Vec<u32>,
     cell: Vec<u32>,
     w: Vec<f64>,
-    porosity: Vec<f64>,
 }
 
 impl PartialEq for Stencils {
@@ -814,33 +822,25 @@ impl DemSolver {
     fn compute_stencils(&mut self) {
         let k = &self.kernel;
         let x = &self.particles.x;
-        let blocks: Vec<(Vec<u32>, Vec<u32>, Vec<f64>)> = x
-            .par_chunks(BLOCK)
-            .map(|xb| {
-                let (mut count, mut cell, mut w) = (Vec::with_capacity(xb.len()), vec![], vec![]);
-                for &xi in xb {
-                    let before = cell.len();
-                    k.for_each(xi, |c, wc| {
-                        cell.push(c as u32);
-                        w.push(wc);
-                    });
-                    count.push((cell.len() - before) as u32);
-                }
-                (count, cell, w)
-            })
-            .collect();
         let st = &mut self.stencils;
-        st.start.clear();
-        st.cell.clear();
-        st.w.clear();
-        st.start.push(0);
-        for (count, cell, w) in blocks {
-            for c in count {
-                st.start.push(st.start.last().unwrap() + c);
-            }
-            st.cell.extend_from_slice(&cell);
-            st.w.extend_from_slice(&w);
-        }
+        st.blocks
+            .resize_with(x.len().div_ceil(BLOCK), StencilBlock::default);
+        st.blocks
+            .par_iter_mut()
+            .zip(x.par_chunks(BLOCK))
+            .for_each(|(blk, xb)| {
+                blk.start.clear();
+                blk.cell.clear();
+                blk.w.clear();
+                blk.start.push(0);
+                for &xi in xb {
+                    k.for_each(xi, |c, wc| {
+                        blk.cell.push(c as u32);
+                        blk.w.push(wc);
+                    });
+                    blk.start.push(blk.cell.len() as u32);
+                }
+            });
         self.stencils.key = Some(self.stencil_key());
         self.stencils.porosity = self.mapped_porosity();
     }
@@ -864,10 +864,11 @@ impl DemSolver {
     /// it is current; the same cells, weights and order as [`Kernel::for_each`]).
     #[inline]
     fn for_each_cell(&self, i: usize, mut f: impl FnMut(usize, f64)) {
-        let st = &self.stencils;
         if self.stencils_current() {
-            let (a, b) = (st.start[i] as usize, st.start[i + 1] as usize);
-            for (&c, &w) in st.cell[a..b].iter().zip(&st.w[a..b]) {
+            let blk = &self.stencils.blocks[i / BLOCK];
+            let k = i % BLOCK;
+            let (a, b) = (blk.start[k] as usize, blk.start[k + 1] as usize);
+            for (&c, &w) in blk.cell[a..b].iter().zip(&blk.w[a..b]) {
                 f(c as usize, w);
             }
         } else {
@@ -883,39 +884,91 @@ impl DemSolver {
     }
 
     fn interpolate_now(&mut self, gas: &GasFields) -> Vec<f64> {
-        let porosity = &self.stencils.porosity;
         let grad = self.kernel.gradient(&gas.p);
         let n = self.particles.len();
+        // Filled in place (the arrays are reused from the last call).
+        let mut at = std::mem::take(&mut self.gas);
+        at.u.resize(n, [0.0; 3]);
+        at.grad_p.resize(n, [0.0; 3]);
+        at.rho.resize(n, 0.0);
+        at.eps.resize(n, 0.0);
+        at.mu = gas.mu;
+        let mut t_f = vec![0.0; n];
         let this = &*self;
-        type Row = (V3, V3, f64, f64, f64);
-        let rows: Vec<Row> = (0..n)
+        let porosity = &self.stencils.porosity;
+        at.u.par_chunks_mut(BLOCK)
+            .zip(at.grad_p.par_chunks_mut(BLOCK))
+            .zip(at.rho.par_chunks_mut(BLOCK))
+            .zip(at.eps.par_chunks_mut(BLOCK))
+            .zip(t_f.par_chunks_mut(BLOCK))
+            .enumerate()
+            .for_each(|(b, ((((u, gp), rho), eps), tf))| {
+                for k in 0..u.len() {
+                    let (mut ru, mut rg, mut rr, mut re, mut rt) =
+                        ([0.0; 3], [0.0; 3], 0.0, 0.0, 0.0);
+                    this.for_each_cell(b * BLOCK + k, |c, w| {
+                        for (a, ga) in grad.iter().enumerate() {
+                            ru[a] += w * gas.u[a][c];
+                            rg[a] += w * ga[c];
+                        }
+                        rr += w * gas.rho[c];
+                        re += w * porosity[c];
+                        rt += w * gas.t[c];
+                    });
+                    u[k] = ru;
+                    gp[k] = rg;
+                    rho[k] = rr;
+                    eps[k] = re.clamp(EPS_MIN_CLOSURE, 1.0);
+                    tf[k] = rt;
+                }
+            });
+        self.gas = at;
+        t_f
+    }
+
+    /// `sum_i w_ic v_i[k]` for every cell c and k: blocks of [`BLOCK`] particles in parallel,
+    /// each summing its particles into its own span of cells (the particles are sorted in
+    /// space, so a span is a few layers); the spans are then added in block order, so the sums
+    /// are the same for any number of threads.
+    fn map_to_cells<const K: usize>(&self, v: impl Fn(usize) -> [f64; K] + Sync) -> [Vec<f64>; K] {
+        let cells = self.kernel.grid.cells();
+        let n = self.particles.len();
+        let spans: Vec<(usize, Vec<[f64; K]>)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
-            .with_min_len(BLOCK)
-            .map(|i| {
-                let mut r: Row = ([0.0; 3], [0.0; 3], 0.0, 0.0, 0.0);
-                this.for_each_cell(i, |c, w| {
-                    for (a, ga) in grad.iter().enumerate() {
-                        r.0[a] += w * gas.u[a][c];
-                        r.1[a] += w * ga[c];
-                    }
-                    r.2 += w * gas.rho[c];
-                    r.3 += w * porosity[c];
-                    r.4 += w * gas.t[c];
-                });
-                r
+            .map(|b| {
+                let (a, e) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
+                let (mut lo, mut hi) = (usize::MAX, 0);
+                for i in a..e {
+                    self.for_each_cell(i, |c, _| {
+                        lo = lo.min(c);
+                        hi = hi.max(c);
+                    });
+                }
+                if lo > hi {
+                    return (0, Vec::new());
+                }
+                let mut acc = vec![[0.0; K]; hi - lo + 1];
+                for i in a..e {
+                    let vi = v(i);
+                    self.for_each_cell(i, |c, w| {
+                        let s = &mut acc[c - lo];
+                        for k in 0..K {
+                            s[k] += w * vi[k];
+                        }
+                    });
+                }
+                (lo, acc)
             })
             .collect();
-        self.gas = GasAtParticles {
-            u: rows.iter().map(|r| r.0).collect(),
-            grad_p: rows.iter().map(|r| r.1).collect(),
-            rho: rows.iter().map(|r| r.2).collect(),
-            eps: rows
-                .iter()
-                .map(|r| r.3.clamp(EPS_MIN_CLOSURE, 1.0))
-                .collect(),
-            mu: gas.mu,
-        };
-        rows.iter().map(|r| r.4).collect()
+        let mut out: [Vec<f64>; K] = std::array::from_fn(|_| vec![0.0; cells]);
+        for (lo, acc) in &spans {
+            for (j, s) in acc.iter().enumerate() {
+                for k in 0..K {
+                    out[k][lo + j] += s[k];
+                }
+            }
+        }
+        out
     }
 
     /// Porosity field of the current particles (true mapped value, not clamped).
@@ -928,14 +981,9 @@ impl DemSolver {
     }
 
     fn mapped_porosity(&self) -> Vec<f64> {
-        let g = &self.kernel.grid;
-        let vc = g.cell_volume();
-        let mut solid = vec![0.0; g.cells()];
+        let vc = self.kernel.grid.cell_volume();
         let p = &self.particles;
-        for i in 0..p.len() {
-            let vol = p.volume(i);
-            self.for_each_cell(i, |c, w| solid[c] += w * vol);
-        }
+        let [solid] = self.map_to_cells(|i| [p.volume(i)]);
         solid.iter().map(|s| 1.0 - s / vc).collect()
     }
 
@@ -973,20 +1021,12 @@ impl DemSolver {
                 (b, effective_rate(h * PI * d * d, m_cp, dt_macro))
             })
             .collect();
-        for (i, &(b, h)) in bh.iter().enumerate() {
+        let [beta, a0, a1, a2, hc, hs] = self.map_to_cells(|i| {
+            let (b, h) = (bh[i].0 / vc, bh[i].1 / vc);
             let v = p.v[i];
-            let t = p.temperature[i];
-            self.for_each_cell(i, |c, w| {
-                let wb = w * b / vc;
-                out.beta[c] += wb;
-                out.alpha[0][c] += wb * v[0];
-                out.alpha[1][c] += wb * v[1];
-                out.alpha[2][c] += wb * v[2];
-                let wh = w * h / vc;
-                out.heat_coeff[c] += wh;
-                out.heat_source[c] += wh * t;
-            });
-        }
+            [b, b * v[0], b * v[1], b * v[2], h, h * p.temperature[i]]
+        });
+        (out.beta, out.alpha, out.heat_coeff, out.heat_source) = (beta, [a0, a1, a2], hc, hs);
         self.heat_rate = bh.iter().map(|r| r.1).collect();
         self.heat_rate_valid = true;
         out
