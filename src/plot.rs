@@ -406,6 +406,20 @@ impl Series {
 /// Image size of [`line_plot_png`].
 pub const LINE_PLOT_SIZE: (u32, u32) = (800, 560);
 
+/// Ten distinguishable colours (matplotlib's tab10), for plots with many curves.
+const TAB10: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
 fn palette(i: usize) -> RGBColor {
     const C: [RGBColor; 6] = [
         RGBColor(31, 119, 180),
@@ -684,18 +698,6 @@ pub fn work_precision_png(
     cols: usize,
     title: &str,
 ) -> Result<(u32, u32), PlotError> {
-    const C: [RGBColor; 10] = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(255, 127, 14),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(127, 127, 127),
-        RGBColor(188, 189, 34),
-        RGBColor(23, 190, 207),
-    ];
     let cols = cols.max(1);
     let rows = panels.len().div_ceil(cols);
     if rows == 0 {
@@ -779,7 +781,7 @@ pub fn work_precision_png(
             chart.draw_series(LineSeries::new(front.clone(), band))
         );
         for (n, s) in p.series.iter().enumerate() {
-            let colour = C[n % C.len()];
+            let colour = TAB10[n % TAB10.len()];
             let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(ok).map(clamp).collect();
             tryd!(
                 path,
@@ -802,7 +804,7 @@ pub fn work_precision_png(
     let lines = legend.split_evenly(((names.len() + 1).div_ceil(per_line), per_line));
     for (k, area) in lines.iter().enumerate().take(names.len() + 1) {
         if k < names.len() {
-            let colour = C[k % C.len()];
+            let colour = TAB10[k % TAB10.len()];
             tryd!(
                 path,
                 area.draw(&PathElement::new(

@@ -74,8 +74,8 @@ pub(crate) fn gas_density(scene: &Scene, t: f64) -> f64 {
     }
 }
 
-/// Mean of the finite values of layer `k` (all i, j) of a field.
-fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
+/// Mean of the finite values of layer `k` (all i, j) of a field (NaN if none).
+pub fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
     let (mut s, mut n) = (0.0, 0.0);
     for j in 0..grid.n[1] {
         for i in 0..grid.n[0] {

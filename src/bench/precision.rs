@@ -23,7 +23,6 @@
 //!   as 100 %), the largest over t_end/2, 3 t_end/4 and t_end.
 
 use crate::analysis::schumann::{gunn_h, PackedBed, VelocityReading};
-use crate::grid::Grid;
 use crate::plot::{Series, SeriesStyle, WorkPrecisionPanel};
 use crate::report;
 use crate::run::{run_scene, Frame, Record, RunOptions};
@@ -134,25 +133,6 @@ fn run_best_of(scene: &Scene, repeats: usize) -> Result<Record, String> {
         best.wall_seconds = best.wall_seconds.min(w);
     }
     Ok(best)
-}
-
-/// Mean of the finite values of layer `k` (all i, j) of a cell field (NaN if none).
-fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
-    let (mut s, mut n) = (0.0, 0.0);
-    for j in 0..grid.n[1] {
-        for i in 0..grid.n[0] {
-            let v = f[grid.index(i, j, k)];
-            if v.is_finite() {
-                s += v;
-                n += 1.0;
-            }
-        }
-    }
-    if n > 0.0 {
-        s / n
-    } else {
-        f64::NAN
-    }
 }
 
 // ------------------------------------------------------------------------------------------
@@ -274,8 +254,8 @@ pub fn scene_a_errors(scene: &Scene, frame: &Frame) -> Result<[f64; 4], String> 
             continue;
         }
         let z = zc - z0;
-        let p = (layer_mean(&grid, &frame.t_solid, k) - t0) / (t_in - t0);
-        let f = (layer_mean(&grid, &frame.t_gas, k) - t0) / (t_in - t0);
+        let p = (crate::report::layer_mean(&grid, &frame.t_solid, k) - t0) / (t_in - t0);
+        let f = (crate::report::layer_mean(&grid, &frame.t_gas, k) - t0) / (t_in - t0);
         let ep = p - bed.solid_theta(z, frame.t);
         let ef = f - bed.fluid_theta(z, frame.t);
         if !(ep.is_finite() && ef.is_finite()) {
