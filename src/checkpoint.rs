@@ -56,6 +56,7 @@ pub struct LinkState {
     pub value: Vec<f64>,
     pub previous: Vec<f64>,
     pub has_previous: bool,
+    pub has_value: bool,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -347,6 +348,7 @@ pub fn link_states(c: &crate::master::coupling::Connections) -> Vec<LinkState> {
             value: l.value.clone(),
             previous: l.previous.clone(),
             has_previous: l.has_previous,
+            has_value: l.has_value,
         })
         .collect()
 }
@@ -382,6 +384,7 @@ pub fn restore_links(
         l.value.clone_from(&st.value);
         l.previous.clone_from(&st.previous);
         l.has_previous = st.has_previous;
+        l.has_value = st.has_value;
     }
     Ok(())
 }

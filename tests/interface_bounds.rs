@@ -64,3 +64,32 @@ fn links_carry_the_declared_bounds_of_their_inputs() {
     let beta = c.links.iter().find(|l| l.to_name == "beta").unwrap();
     assert!(beta.bounds.iter().all(|(lo, _)| *lo == 0.0));
 }
+
+/// The first macro step has no previous exchange to extrapolate from: with extrapolation it
+/// sends the values themselves (it sent 2 v - 0 before, a porosity of 1.22 clamped to 1), so
+/// one step of Jacobi with and without extrapolation is the same run, bit for bit.
+#[test]
+fn the_first_step_is_not_extrapolated_from_nothing() {
+    let one_step = |extrapolate: bool| {
+        let mut s = common::tiny();
+        s.coupling.extrapolate = extrapolate;
+        let o = RunOptions {
+            scheme: Some("jacobi".into()),
+            t_end: Some(s.time.dt_fluid),
+            macro_step: Some(s.time.dt_fluid),
+            in_process: true,
+            quiet: true,
+            no_output: true,
+            no_checkpoints: true,
+            out_dir: Some(std::env::temp_dir().join(format!(
+                "hotbed-bounds-first-{extrapolate}-{}",
+                std::process::id()
+            ))),
+            ..Default::default()
+        };
+        run_scene(&s, &o).unwrap().last.unwrap()
+    };
+    let (a, b) = (one_step(false), one_step(true));
+    assert_eq!(a.porosity, b.porosity);
+    assert_eq!(a.t_gas, b.t_gas);
+}

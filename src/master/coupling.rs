@@ -33,6 +33,8 @@ pub struct Link {
     pub previous: Vec<f64>,
     /// Whether `previous` holds a value yet.
     pub has_previous: bool,
+    /// Whether `value` holds one read from the output (not the zeros it starts with).
+    pub has_value: bool,
     /// The value of an Integer, Boolean or String link.
     pub discrete: Discrete,
     /// Per element of a Real link, the receiving input's declared `[min, max]` (empty when it
@@ -177,6 +179,7 @@ impl Connections {
                 previous: value.clone(),
                 value,
                 has_previous: false,
+                has_value: false,
                 discrete,
             });
         }
@@ -197,9 +200,12 @@ impl Connections {
             let u = &mut units[l.from];
             match &mut l.discrete {
                 Discrete::None => {
+                    // The first read has no previous value: extrapolating from the initial
+                    // zeros would send 2 v (a porosity of 1.2 at t = 0).
                     std::mem::swap(&mut l.previous, &mut l.value);
-                    l.has_previous = true;
+                    l.has_previous = l.has_value;
                     u.get_real(&l.from_vrs, &mut l.value)?;
+                    l.has_value = true;
                 }
                 Discrete::Integer(v) => u.get_integer(&l.from_vrs, v)?,
                 Discrete::Boolean(v) => u.get_boolean(&l.from_vrs, v)?,
