@@ -31,6 +31,10 @@ pub struct BenchResult {
     pub porosity: f64,
     /// FNV-1a hash of the final positions and velocities in id order (equal hashes: identical runs).
     pub state_hash: u64,
+    /// Bytes a DEM step must move per particle at the least (see [`streamed_bytes`]).
+    pub streamed_bytes_per_particle_step: f64,
+    /// Memory copy bandwidth on the same pool \[bytes/s\] (see [`copy_bandwidth`]).
+    pub copy_bandwidth: f64,
     /// Neighbour-list builds during the timed steps.
     pub rebuilds: u64,
 }
@@ -179,6 +183,8 @@ pub fn bench(
         }
         let seconds = t0.elapsed().as_secs_f64();
         let (coordination, walls) = contacts(&s);
+        let streamed = streamed_bytes(&s);
+        let bandwidth = copy_bandwidth();
         Ok(BenchResult {
             n_particles: s.len(),
             threads,
@@ -191,8 +197,42 @@ pub fn bench(
             porosity: porosity(&s.particles, &scene),
             state_hash: state_hash(&s.particles),
             rebuilds: s.list.builds - b0,
+            streamed_bytes_per_particle_step: streamed,
+            copy_bandwidth: bandwidth,
         })
     })
+}
+
+/// The fewest bytes one DEM step moves per particle, if every array it touches streamed through
+/// memory once (no cache reuse, nothing read twice): positions, velocities and spins read and
+/// written (Euler drifts in the force pass), force and torque read and written, diameter, mass,
+/// inverse mass and inertia and the list's reference positions read; per neighbour-list entry the
+/// partner and key read (4 + 4) and the tangential history and touch flag read and written
+/// (2 x 24 + 2), and the list's start index.
+pub fn streamed_bytes(s: &DemSolver) -> f64 {
+    let n = s.len().max(1) as f64;
+    let per_particle = 3.0 * 2.0 * 24.0 + 2.0 * 2.0 * 24.0 + 4.0 * 8.0 + 24.0 + 4.0;
+    let entries = s.list.j.len() as f64 / n;
+    per_particle + entries * (4.0 + 4.0 + 2.0 * 24.0 + 2.0)
+}
+
+/// Memory copy bandwidth of the current rayon pool \[bytes/s\]: best of 3 parallel copies of
+/// 64 MiB (far beyond the caches), counting the bytes read and written.
+pub fn copy_bandwidth() -> f64 {
+    use rayon::prelude::*;
+    let n = 8 << 20;
+    let a = vec![1.0f64; n];
+    let mut b = vec![0.0f64; n];
+    let mut best = f64::INFINITY;
+    for _ in 0..3 {
+        let t0 = std::time::Instant::now();
+        b.par_chunks_mut(1 << 16)
+            .zip(a.par_chunks(1 << 16))
+            .for_each(|(d, s)| d.copy_from_slice(s));
+        best = best.min(t0.elapsed().as_secs_f64());
+    }
+    std::hint::black_box(&b);
+    2.0 * 8.0 * n as f64 / best
 }
 
 /// Mean coordination number (2 x overlapping pairs / N) and wall contacts per particle.
@@ -284,7 +324,12 @@ pub fn print_bench(
          wall contacts per particle; porosity in the slab 0.2-0.8 of the bed height"
     );
     println!(
-        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>16}",
+        "B/p-step: the fewest bytes a step moves per particle (every touched array streamed once); \
+         of copy bw: that traffic at the measured speed over the memory copy bandwidth of the same \
+         threads (1 = memory-bound)"
+    );
+    println!(
+        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16}",
         "particles",
         "threads",
         "time [s]",
@@ -294,6 +339,8 @@ pub fn print_bench(
         "walls",
         "porosity",
         "rebuilds",
+        "B/p-step",
+        "of copy bw",
         "state hash"
     );
     for &n in sizes {
@@ -303,7 +350,7 @@ pub fn print_bench(
             let speedup = base.map(|b: f64| r.particle_steps_per_second / b);
             base.get_or_insert(r.particle_steps_per_second);
             println!(
-                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:016x} {}",
+                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {}",
                 r.n_particles,
                 r.threads,
                 r.seconds,
@@ -313,6 +360,9 @@ pub fn print_bench(
                 r.wall_contacts_per_particle,
                 r.porosity,
                 r.rebuilds,
+                r.streamed_bytes_per_particle_step,
+                100.0 * r.streamed_bytes_per_particle_step * r.particle_steps_per_second
+                    / r.copy_bandwidth,
                 r.state_hash,
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
