@@ -420,16 +420,12 @@ const TAB10: [RGBColor; 10] = [
     RGBColor(23, 190, 207),
 ];
 
+/// Six colours for line plots: tab10's first five, then black.
 fn palette(i: usize) -> RGBColor {
-    const C: [RGBColor; 6] = [
-        RGBColor(31, 119, 180),
-        RGBColor(214, 39, 40),
-        RGBColor(44, 160, 44),
-        RGBColor(255, 127, 14),
-        RGBColor(148, 103, 189),
-        RGBColor(0, 0, 0),
-    ];
-    C[i % C.len()]
+    match i % 6 {
+        5 => RGBColor(0, 0, 0),
+        k => TAB10[k],
+    }
 }
 
 /// Line/point plot of several series with a legend; axis ranges cover all finite points.
