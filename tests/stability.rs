@@ -15,6 +15,8 @@ fn run(scheme: &str, jet: f64, substeps: usize, h: f64) -> (Outcome, Option<f64>
     classify(&s, &r)
 }
 
+static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
 /// As the map runs it: a series row every macro step.
 fn run_rec(
     scheme: &str,
@@ -34,7 +36,12 @@ fn run_rec(
         quiet: true,
         no_output: true,
         no_checkpoints: true,
-        out_dir: Some(std::env::temp_dir().join(format!("hotbed-stab-{}", std::process::id()))),
+        // One folder per run: the tests of this file run in parallel threads of one process.
+        out_dir: Some(std::env::temp_dir().join(format!(
+            "hotbed-stab-{}-{}",
+            std::process::id(),
+            RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+        ))),
         ..Default::default()
     };
     let r = s
