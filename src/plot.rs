@@ -556,16 +556,9 @@ pub fn category_map_png(path: &Path, map: &CategoryMap) -> Result<(u32, u32), Pl
         categories,
         title,
     } = *map;
+    // tab10 in the categories' order: stable green, then red, blue, ...
     const C: [RGBColor; 9] = [
-        RGBColor(44, 160, 44),
-        RGBColor(214, 39, 40),
-        RGBColor(31, 119, 180),
-        RGBColor(255, 127, 14),
-        RGBColor(148, 103, 189),
-        RGBColor(140, 86, 75),
-        RGBColor(227, 119, 194),
-        RGBColor(188, 189, 34),
-        RGBColor(127, 127, 127),
+        TAB10[2], TAB10[1], TAB10[0], TAB10[3], TAB10[4], TAB10[5], TAB10[6], TAB10[8], TAB10[7],
     ];
     let rows = panels.len();
     let cols = panels.iter().map(|r| r.len()).max().unwrap_or(0);

@@ -127,28 +127,8 @@ pub fn preparation_scene(scene: &Scene, p: &Preparation) -> Scene {
 /// The fewest DEM steps per fluid step with a DEM step <= t_c/10 for the smallest particle
 /// pair (never more than the scene's own `dem_substeps`).
 pub fn contact_limited_substeps(scene: &Scene) -> usize {
-    let sp = &scene.particles;
-    let d_min = sp
-        .size_distribution
-        .iter()
-        .filter(|p| p[1] > 0.0)
-        .map(|p| p[0])
-        .fold(f64::INFINITY, f64::min)
-        .min(if sp.size_distribution.is_empty() {
-            sp.diameter
-        } else {
-            f64::INFINITY
-        });
-    let m = sp.density * std::f64::consts::PI / 6.0 * d_min.powi(3);
-    let t_c = crate::dem::solver::DemParams::from_scene(scene)
-        .contact
-        .contact_time(0.5 * m);
-    let n = (scene.time.dt_fluid / (0.1 * t_c)).ceil();
-    if n.is_finite() && n >= 1.0 {
-        (n as usize).min(scene.time.dem_substeps)
-    } else {
-        scene.time.dem_substeps
-    }
+    let own = scene.time.dem_substeps;
+    crate::dem::tenth_tc_substeps(scene).map_or(own, |n| n.min(own))
 }
 
 /// Height below which 99 % of the solid volume lies \[m\] and the mean porosity below it.

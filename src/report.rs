@@ -89,6 +89,25 @@ pub fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
     s / n
 }
 
+/// Scene A's bed for the analytic (Schumann) model at porosity `eps` and superficial velocity
+/// `u_sup` \[m/s\]: gas at the particles' initial temperature, Gunn's h.
+pub fn packed_bed(scene: &Scene, eps: f64, u_sup: f64) -> PackedBed {
+    let rho = gas_density(scene, scene.particles.temperature);
+    let d = scene.particles.diameter;
+    let g = &scene.gas;
+    PackedBed {
+        eps,
+        u: u_sup,
+        reading: VelocityReading::Superficial,
+        d,
+        rho,
+        cp: g.cp,
+        rho_p: scene.particles.density,
+        cp_p: scene.particles.cp,
+        h: gunn_h(eps, rho, u_sup / eps, d, g.viscosity, g.conductivity, g.cp),
+    }
+}
+
 /// Scene A's packed bed as the analytic model sees it, with the mapped porosity and Gunn's h.
 struct PackedBedSetup {
     bed: PackedBed,
@@ -121,28 +140,7 @@ fn packed_bed_setup(scene: &Scene, rec: &Record) -> Option<PackedBedSetup> {
         .map(|k| layer_mean(&grid, &frame.porosity, k))
         .sum::<f64>()
         / (k_bed.saturating_sub(2)).max(1) as f64;
-    let rho = gas_density(scene, t0);
-    let d = scene.particles.diameter;
-    let h = gunn_h(
-        eps,
-        rho,
-        u_sup / eps,
-        d,
-        scene.gas.viscosity,
-        scene.gas.conductivity,
-        scene.gas.cp,
-    );
-    let bed = PackedBed {
-        eps,
-        u: u_sup,
-        reading: VelocityReading::Superficial,
-        d,
-        rho,
-        cp: scene.gas.cp,
-        rho_p: scene.particles.density,
-        cp_p: scene.particles.cp,
-        h,
-    };
+    let bed = packed_bed(scene, eps, u_sup);
     Some(PackedBedSetup {
         bed,
         t0,

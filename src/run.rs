@@ -285,13 +285,7 @@ pub fn run_units(
     // Every other step is exactly h (not a difference of two times, which can differ from h
     // in the last bits and with it the DEM's exponential heat coefficients).
     let shortened = (n_steps as f64 * h - t_end).abs() > 1e-9 * h;
-    let time_at = |n: usize| {
-        if shortened && n == n_steps {
-            t_end
-        } else {
-            n as f64 * h
-        }
-    };
+    let time_at = |n: usize| checkpoint_time(n, h, t_end);
     let ck_root = out.join(crate::checkpoint::DIR);
     let mut rec = Record::default();
     let mut probe = Probe::new(&sys, grid, crate::report::nozzle_exit(&scene))?;

@@ -6,9 +6,9 @@
 mod common;
 
 use hotbed::bench::stability::{
-    classify, energy_balance, energy_drift, Outcome, ENERGY_DRIFT_BOUND,
+    classify, energy_balance, energy_drift, run_case, Outcome, ENERGY_DRIFT_BOUND,
 };
-use hotbed::run::{run_scene, Record, Row, RunError, RunOptions};
+use hotbed::run::{Record, Row, RunError};
 
 fn run(scheme: &str, jet: f64, substeps: usize, h: f64) -> (Outcome, Option<f64>, String) {
     let (s, r) = run_rec(scheme, jet, substeps, h);
@@ -17,38 +17,20 @@ fn run(scheme: &str, jet: f64, substeps: usize, h: f64) -> (Outcome, Option<f64>
 
 static RUN: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
 
-/// As the map runs it: a series row every macro step.
+/// As the map runs it ([`run_case`]), on the tiny scene to 4.8 ms.
 fn run_rec(
     scheme: &str,
     jet: f64,
     substeps: usize,
     h: f64,
 ) -> (hotbed::scene::Scene, Result<Record, RunError>) {
-    let mut s = common::tiny();
-    s.time.t_end = 4.8e-3;
-    s.time.dem_substeps = substeps;
-    s.gas.nozzles[0].velocity[2] = jet;
-    s.coupling.macro_step = Some(h);
-    s.output.series_interval = h;
-    let o = RunOptions {
-        scheme: Some(scheme.into()),
-        in_process: true,
-        quiet: true,
-        no_output: true,
-        no_checkpoints: true,
-        // One folder per run: the tests of this file run in parallel threads of one process.
-        out_dir: Some(std::env::temp_dir().join(format!(
-            "hotbed-stab-{}-{}",
-            std::process::id(),
-            RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
-        ))),
-        ..Default::default()
-    };
-    let r = s
-        .validate("test")
-        .map_err(|e| RunError::Io(e.to_string()))
-        .and_then(|_| run_scene(&s, &o));
-    (s, r)
+    // One folder per run: the tests of this file run in parallel threads of one process.
+    let dir = std::env::temp_dir().join(format!(
+        "hotbed-stab-{}-{}",
+        std::process::id(),
+        RUN.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+    ));
+    run_case(&common::tiny(), 4.8e-3, substeps, jet, h, scheme, &dir)
 }
 
 #[test]

@@ -22,13 +22,9 @@ fn run(
 ) -> Result<Record, String> {
     let o = RunOptions {
         out_dir: Some(dir.to_path_buf()),
-        in_process,
-        quiet: true,
-        no_output: true,
-        t_end: Some(t_end),
         // One checkpoint at the start and one at the end, as every run writes them.
         checkpoint_interval: Some(1e9),
-        ..Default::default()
+        ..super::opts("", in_process, t_end)
     };
     run_scene(scene, &o).map_err(|e| e.to_string())
 }

@@ -22,7 +22,7 @@
 //!   background gas (`report::bubble_values`; a bubble the reference has and the run misses counts
 //!   as 100 %), the largest over t_end/2, 3 t_end/4 and t_end.
 
-use crate::analysis::schumann::{gunn_h, PackedBed, VelocityReading};
+use crate::analysis::schumann::PackedBed;
 use crate::plot::{Series, SeriesStyle, WorkPrecisionPanel};
 use crate::report;
 use crate::run::{run_scene, Frame, Record, RunOptions};
@@ -223,20 +223,7 @@ pub fn schumann_bed(scene: &Scene) -> Result<(PackedBed, [f64; 4]), String> {
     let box_volume = scene.domain.lx * scene.domain.ly * lz;
     let eps = 1.0 - n * std::f64::consts::PI * d.powi(3) / 6.0 / box_volume;
     let t0 = scene.particles.temperature;
-    let rho = report::gas_density(scene, t0);
-    let g = &scene.gas;
-    let h = gunn_h(eps, rho, u_sup / eps, d, g.viscosity, g.conductivity, g.cp);
-    let bed = PackedBed {
-        eps,
-        u: u_sup,
-        reading: VelocityReading::Superficial,
-        d,
-        rho,
-        cp: g.cp,
-        rho_p: scene.particles.density,
-        cp_p: scene.particles.cp,
-        h,
-    };
+    let bed = report::packed_bed(scene, eps, u_sup);
     bed.validate().map_err(|e| e.to_string())?;
     Ok((bed, [t0, t_in, origin[2], origin[2] + lz]))
 }

@@ -213,11 +213,7 @@ pub fn reduced_scene_a() -> Result<Scene, String> {
 /// DEM substeps per fluid step that resolve the contacts of `scene`'s particles were they free
 /// (dt_DEM <= t_c/10, the seed's rule).
 pub fn contact_substeps(scene: &Scene) -> usize {
-    let p = crate::dem::DemParams::from_scene(scene);
-    let d = scene.particles.diameter;
-    let m = scene.particles.density * std::f64::consts::PI / 6.0 * d.powi(3);
-    let t_c = p.contact.contact_time(0.5 * m);
-    (scene.time.dt_fluid / (0.1 * t_c)).ceil() as usize
+    crate::dem::tenth_tc_substeps(scene).unwrap_or(scene.time.dem_substeps)
 }
 
 /// Time `full` and `skip` alternately, best of `reps`; returns (full, skip) with the results of

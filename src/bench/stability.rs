@@ -60,6 +60,43 @@ impl Outcome {
     }
 }
 
+/// One cell of the map: `base` to `t_end` with `dem_substeps` DEM steps per fluid step, every
+/// nozzle at `jet` \[m/s\] upwards, macro step `h` and a series row every macro step (the energy
+/// balance is checked at each), run in process by `scheme` into `out` without outputs or
+/// checkpoints. Returns the scene as run, for [`classify`].
+pub fn run_case(
+    base: &Scene,
+    t_end: f64,
+    dem_substeps: usize,
+    jet: f64,
+    h: f64,
+    scheme: &str,
+    out: &Path,
+) -> (Scene, Result<crate::run::Record, RunError>) {
+    let mut s = base.clone();
+    s.time.t_end = t_end;
+    s.time.dem_substeps = dem_substeps;
+    for nz in s.gas.nozzles.iter_mut() {
+        nz.velocity[2] = jet;
+    }
+    s.coupling.macro_step = Some(h);
+    s.output.series_interval = h;
+    let o = RunOptions {
+        scheme: Some(scheme.into()),
+        in_process: true,
+        quiet: true,
+        no_output: true,
+        no_checkpoints: true,
+        out_dir: Some(out.to_path_buf()),
+        ..Default::default()
+    };
+    let r = s
+        .validate("(stability map)")
+        .map_err(|e| RunError::Io(e.to_string()))
+        .and_then(|_| run_scene(&s, &o));
+    (s, r)
+}
+
 /// Class a run's result: (outcome, time of detection \[s\] if it stopped, message).
 pub fn classify(
     scene: &Scene,
@@ -252,18 +289,9 @@ pub fn map(scene_name: &str, t_end: f64, out: &Path) -> Result<PathBuf, String> 
     let jets = [1.0, 4.0, 16.0, 64.0].map(|f| f * u0);
     let substeps = [base.time.dem_substeps, 2, 1];
     // Contact time of the lightest pair, as the DEM computes it.
-    let t_c = {
-        let p = crate::dem::DemParams::from_scene(&base);
-        let d_min = base
-            .particles
-            .size_distribution
-            .iter()
-            .map(|x| x[0])
-            .fold(base.particles.diameter, f64::min);
-        let m = base.particles.density * std::f64::consts::PI / 6.0 * d_min.powi(3);
-        p.contact.contact_time(0.5 * m)
-    };
+    let t_c = crate::dem::scene_contact_time(&base);
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let dir = std::env::temp_dir().join(format!("hotbed-stability-{}", std::process::id()));
     let mut csv = String::from("scheme,macro_step_s,jet_velocity_m_s,dem_substeps,dt_dem_over_t_c,outcome,detected_at_s,wall_s,message\n");
     let mut panels = Vec::new();
     println!(
@@ -280,32 +308,8 @@ pub fn map(scene_name: &str, t_end: f64, out: &Path) -> Result<PathBuf, String> 
             let mut cells = vec![vec![0usize; h_mult.len()]; jets.len()];
             for (iy, &u) in jets.iter().enumerate() {
                 for (ix, &m) in h_mult.iter().enumerate() {
-                    let mut s = base.clone();
-                    s.time.t_end = t_end;
-                    s.time.dem_substeps = n_sub;
-                    for nz in s.gas.nozzles.iter_mut() {
-                        nz.velocity[2] = u;
-                    }
-                    s.coupling.macro_step = Some(dt * m as f64);
-                    // A row every macro step: the energy balance is checked at each one.
-                    s.output.series_interval = dt * m as f64;
-                    let o = RunOptions {
-                        scheme: Some(scheme.into()),
-                        in_process: true,
-                        quiet: true,
-                        no_output: true,
-                        no_checkpoints: true,
-                        out_dir: Some(
-                            std::env::temp_dir()
-                                .join(format!("hotbed-stability-{}", std::process::id())),
-                        ),
-                        ..Default::default()
-                    };
                     let t0 = std::time::Instant::now();
-                    let r = s
-                        .validate("(stability map)")
-                        .map_err(|e| RunError::Io(e.to_string()))
-                        .and_then(|_| run_scene(&s, &o));
+                    let (s, r) = run_case(&base, t_end, n_sub, u, dt * m as f64, scheme, &dir);
                     let wall = t0.elapsed().as_secs_f64();
                     let (class, at, msg) = classify(&s, &r);
                     cells[iy][ix] = Outcome::ALL

@@ -37,7 +37,7 @@ pub mod vtk;
 pub use bed::{load_bed, save_bed, BED_RESOURCE};
 pub use coupling::{CouplingFields, GasFields, Kernel};
 pub use particles::Particles;
-pub use solver::{DemParams, DemSolver};
+pub use solver::{scene_contact_time, tenth_tc_substeps, DemParams, DemSolver};
 pub use unit::DemUnit;
 
 /// Why the DEM refused: each message names the particle, field, cell, file or number involved.

@@ -182,6 +182,8 @@ impl NeighbourList {
         // Per block: (partner, key, xi) of its entries, the entry count of each particle and the
         // largest index distance of a pair.
         type Cand = (u32, u32, V3);
+        // Read once: the bench switch must not cost a load per candidate pair.
+        let full_fixed = super::skips::full_fixed();
         let blocks: Vec<(Vec<Cand>, Vec<u32>, usize)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|blk| {
@@ -203,7 +205,7 @@ impl NeighbourList {
                             let s = (bin_start[row + lo[0]] as usize).max(i + 1);
                             let e = bin_start[row + hi[0] + 1] as usize;
                             for j in s..e {
-                                if p.fixed[i] && p.fixed[j] && !super::skips::full_fixed() {
+                                if p.fixed[i] && p.fixed[j] && !full_fixed {
                                     continue;
                                 }
                                 let cut = ri + 0.5 * p.diameter[j];
@@ -221,7 +223,7 @@ impl NeighbourList {
                             }
                         }
                     }
-                    if !p.fixed[i] || super::skips::full_fixed() {
+                    if !p.fixed[i] || full_fixed {
                         for a in 0..3 {
                             for (side, gap) in [(0, xi[a]), (1, g.size[a] - xi[a])] {
                                 if gap - ri < g.skin {

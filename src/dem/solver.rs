@@ -368,6 +368,31 @@ impl GasAtParticles {
     }
 }
 
+/// Contact time t_c \[s\] of the lightest pair the scene's bed will hold (the smallest diameter
+/// of its size distribution, else `diameter`), as [`DemSolver::contact_time`] finds it once the
+/// bed is built: for choosing DEM steps before any particle exists.
+pub fn scene_contact_time(scene: &Scene) -> f64 {
+    let sp = &scene.particles;
+    let d_min = if sp.size_distribution.iter().map(|p| p[1]).sum::<f64>() > 0.0 {
+        sp.size_distribution
+            .iter()
+            .filter(|p| p[1] > 0.0)
+            .map(|p| p[0])
+            .fold(f64::INFINITY, f64::min)
+    } else {
+        sp.diameter
+    };
+    let m = sp.density * PI / 6.0 * d_min.powi(3);
+    DemParams::from_scene(scene).contact.contact_time(0.5 * m)
+}
+
+/// The fewest DEM steps per fluid step with a DEM step <= t_c/10 (the seed's criterion), if
+/// there is such a whole number.
+pub fn tenth_tc_substeps(scene: &Scene) -> Option<usize> {
+    let n = (scene.time.dt_fluid / (0.1 * scene_contact_time(scene))).ceil();
+    (n.is_finite() && n >= 1.0).then_some(n as usize)
+}
+
 /// The complete DEM state (Clone + serde: restoring it gives bit-identical continuations).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DemSolver {
@@ -998,8 +1023,6 @@ impl DemSolver {
     fn map_coupling(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
         let g = self.kernel.grid;
         let vc = g.cell_volume();
-        let mut out = CouplingFields::empty(g.cells());
-        out.porosity = self.stencils.porosity.clone();
         let p = &self.particles;
         let n = p.len();
         let pr = gas.mu * gas.cp / gas.k_f;
@@ -1026,7 +1049,13 @@ impl DemSolver {
             let v = p.v[i];
             [b, b * v[0], b * v[1], b * v[2], h, h * p.temperature[i]]
         });
-        (out.beta, out.alpha, out.heat_coeff, out.heat_source) = (beta, [a0, a1, a2], hc, hs);
+        let out = CouplingFields {
+            porosity: self.stencils.porosity.clone(),
+            beta,
+            alpha: [a0, a1, a2],
+            heat_source: hs,
+            heat_coeff: hc,
+        };
         self.heat_rate = bh.iter().map(|r| r.1).collect();
         self.heat_rate_valid = true;
         out

@@ -5,7 +5,7 @@
 
 use super::unit::{blocks, resolve, Block, CoSimUnit};
 use super::MasterError;
-use modeldescription::{BaseType, Causality, ModelDescription, VariableKind};
+use modeldescription::{BaseType, Causality, ModelDescription};
 
 /// The values a non-Real link carries.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,15 +57,10 @@ fn declared_bounds(md: &ModelDescription, vrs: &[u32]) -> Vec<(f64, f64)> {
     let declared: std::collections::HashMap<u32, (f64, f64)> = md
         .model_variables
         .iter()
-        .filter_map(|v| match &v.kind {
-            VariableKind::Real(a) if a.min.is_some() || a.max.is_some() => Some((
-                v.value_reference,
-                (
-                    a.min.unwrap_or(f64::NEG_INFINITY),
-                    a.max.unwrap_or(f64::INFINITY),
-                ),
-            )),
-            _ => None,
+        .filter_map(|v| {
+            let a = v.real().filter(|a| a.min.is_some() || a.max.is_some())?;
+            let lo = a.min.unwrap_or(f64::NEG_INFINITY);
+            Some((v.value_reference, (lo, a.max.unwrap_or(f64::INFINITY))))
         })
         .collect();
     if !vrs.iter().any(|vr| declared.contains_key(vr)) {

@@ -149,6 +149,12 @@ fn norm(a: &[f64]) -> f64 {
 mod tests {
     use super::*;
 
+    /// |H(x) - x|.
+    fn residual(xt: &[f64], x: &[f64]) -> f64 {
+        let d: Vec<f64> = xt.iter().zip(x).map(|(p, q)| p - q).collect();
+        norm(&d)
+    }
+
     /// x = H(x) = A x + b with A of spectral radius 1.5 (plain iteration diverges): IQN-ILS
     /// (Anderson-type acceleration with full memory) solves a linear problem of dimension n in
     /// at most n + 1 evaluations of H, up to round-off.
@@ -182,12 +188,7 @@ mod tests {
         let res = loop {
             let xt = h(&x);
             evals += 1;
-            let r: f64 = xt
-                .iter()
-                .zip(&x)
-                .map(|(p, q)| (p - q).powi(2))
-                .sum::<f64>()
-                .sqrt();
+            let r = residual(&xt, &x);
             if r < 1e-9 || evals > 3 * n {
                 break r;
             }
@@ -220,13 +221,7 @@ mod tests {
             let mut x = vec![0.0; n];
             for k in 1..100 {
                 let xt = h(&x, s);
-                let r: f64 = xt
-                    .iter()
-                    .zip(&x)
-                    .map(|(p, q)| (p - q).powi(2))
-                    .sum::<f64>()
-                    .sqrt();
-                if r < 1e-10 {
+                if residual(&xt, &x) < 1e-10 {
                     return k;
                 }
                 x = qn.update(&x, &xt, &vec![1.0; n]);
