@@ -80,6 +80,15 @@ impl Kernel {
         let dx = self.grid.size[a] / self.grid.n[a] as f64;
         let s = x / dx - 0.5; // position in cell-centre units
         let h = self.half[a];
+        if h == 1.0 {
+            self.axis_hat1(a, s)
+        } else {
+            self.axis_general(a, s, h)
+        }
+    }
+
+    /// [`Kernel::axis`] for any half-width `h` at `s` (cell-centre units).
+    fn axis_general(&self, a: usize, s: f64, h: f64) -> Axis {
         let lo = (s - h).floor() as i64 + 1;
         let hi = (s + h).ceil() as i64 - 1;
         let mut ax = Axis {
@@ -101,6 +110,38 @@ impl Kernel {
             for w in ax.w[..ax.n].iter_mut() {
                 *w /= sum;
             }
+        }
+        ax
+    }
+
+    /// [`Kernel::axis`] for the cell-sized hat (`kernel_width = 1`, the default): the two
+    /// linear (cloud-in-cell) weights 1 - f and f of the cells on either side of `s` (cell-centre
+    /// units), without the general loop, floor/ceil and normalisation. The same cells and, to
+    /// round-off, the same weights; a zero weight is left out, and on an axis of one cell the
+    /// two mirrored entries are one of weight 1.
+    #[inline]
+    fn axis_hat1(&self, a: usize, s: f64) -> Axis {
+        let n = self.grid.n[a] as i64;
+        let mut ax = Axis {
+            idx: [0; MAX_AXIS],
+            w: [0.0; MAX_AXIS],
+            n: 0,
+        };
+        let c0 = s.floor();
+        let f = s - c0;
+        let c0 = c0 as i64;
+        if n == 1 {
+            ax.w[0] = 1.0;
+            ax.n = 1;
+            return ax;
+        }
+        ax.idx[0] = mirror(c0, n) as u32;
+        ax.w[0] = 1.0 - f;
+        ax.n = 1;
+        if f > 0.0 {
+            ax.idx[1] = mirror(c0 + 1, n) as u32;
+            ax.w[1] = f;
+            ax.n = 2;
         }
         ax
     }
@@ -262,3 +303,44 @@ impl GasFields {
 /// The DEM's output fields on the grid (grid order): the gas unit's coupling inputs, one type
 /// ([`crate::interface::DEM_TO_GAS`]).
 pub use crate::gas::Coupling as CouplingFields;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (cell, weight) summed per cell.
+    fn per_cell(ax: &Axis, n: usize) -> Vec<f64> {
+        let mut out = vec![0.0; n];
+        for k in 0..ax.n {
+            out[ax.idx[k] as usize] += ax.w[k];
+        }
+        out
+    }
+
+    /// The cell-sized hat's fast path gives the general loop's weights per cell to round-off,
+    /// on axes of 1, 2 and 7 cells, across each axis and exactly at cell centres and faces.
+    #[test]
+    fn hat1_equals_general_loop() {
+        for n in [1usize, 2, 7] {
+            let grid = Grid {
+                n: [n, 1, 1],
+                size: [0.01 * n as f64, 0.01, 0.01],
+            };
+            let k = Kernel::new(grid, 1.0).unwrap();
+            for m in 0..=40 * n {
+                let s = m as f64 / 40.0 - 0.5;
+                let fast = per_cell(&k.axis_hat1(0, s), n);
+                let slow = per_cell(&k.axis_general(0, s, 1.0), n);
+                for c in 0..n {
+                    assert!(
+                        (fast[c] - slow[c]).abs() <= 4.0 * f64::EPSILON,
+                        "n = {n}, s = {s}, cell {c}: {} against {}",
+                        fast[c],
+                        slow[c]
+                    );
+                }
+                assert!((fast.iter().sum::<f64>() - 1.0).abs() <= 2.0 * f64::EPSILON);
+            }
+        }
+    }
+}

@@ -13,6 +13,24 @@ pub trait DragLaw {
     fn beta_per_solid(&self, eps: f64, rho: f64, mu: f64, slip: f64, d: f64) -> f64 {
         self.beta(eps, rho, mu, slip, d) / (1.0 - eps)
     }
+    /// The slip-independent factors of beta/(1-eps) at one particle. The porosity, density,
+    /// viscosity and diameter are fixed over a macro step, the slip changes every DEM step: the
+    /// force loop then evaluates only [`DragLaw::frozen_beta_per_solid`] (no division or power
+    /// of the porosity per step).
+    type Frozen: Copy;
+    fn freeze(&self, eps: f64, rho: f64, mu: f64, d: f64) -> Self::Frozen;
+    /// beta/(1-eps) \[kg/(m3 s)\] at slip speed `slip` \[m/s\] from [`DragLaw::freeze`]'s factors;
+    /// equals [`DragLaw::beta_per_solid`] to round-off.
+    fn frozen_beta_per_solid(&self, f: &Self::Frozen, slip: f64) -> f64;
+}
+
+/// [`ErgunWenYu`]'s slip-independent factors.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ErgunWenYuFrozen {
+    /// Ergun: beta/(1-eps) = a + b slip.
+    Ergun { a: f64, b: f64 },
+    /// Wen-Yu: beta/(1-eps) = a C_D Re with Re = r slip.
+    WenYu { a: f64, r: f64 },
 }
 
 /// Standard drag coefficient of a sphere (Schiller-Naumann up to Re 1000, then 0.44).
@@ -47,6 +65,35 @@ impl DragLaw for ErgunWenYu {
             0.75 * cd_re * mu / (d * d) * eps.powf(-2.65)
         }
     }
+    type Frozen = ErgunWenYuFrozen;
+    fn freeze(&self, eps: f64, rho: f64, mu: f64, d: f64) -> ErgunWenYuFrozen {
+        if eps < 0.8 {
+            ErgunWenYuFrozen::Ergun {
+                a: 150.0 * (1.0 - eps) * mu / (eps * d * d),
+                b: 1.75 * rho / d,
+            }
+        } else {
+            ErgunWenYuFrozen::WenYu {
+                a: 0.75 * mu / (d * d) * eps.powf(-2.65),
+                r: eps * rho * d / mu,
+            }
+        }
+    }
+    #[inline(always)]
+    fn frozen_beta_per_solid(&self, f: &ErgunWenYuFrozen, slip: f64) -> f64 {
+        match *f {
+            ErgunWenYuFrozen::Ergun { a, b } => a + b * slip,
+            ErgunWenYuFrozen::WenYu { a, r } => {
+                let re = r * slip;
+                let cd_re = if re < 1000.0 {
+                    24.0 * (1.0 + 0.15 * re.powf(0.687))
+                } else {
+                    0.44 * re
+                };
+                a * cd_re
+            }
+        }
+    }
 }
 
 /// The drag closures a solver can use.
@@ -65,6 +112,53 @@ impl DragModel {
     pub fn beta_per_solid(&self, eps: f64, rho: f64, mu: f64, slip: f64, d: f64) -> f64 {
         match self {
             DragModel::ErgunWenYu(l) => l.beta_per_solid(eps, rho, mu, slip, d),
+        }
+    }
+    /// The law's slip-independent factors at one particle ([`DragLaw::freeze`]).
+    pub fn freeze(&self, eps: f64, rho: f64, mu: f64, d: f64) -> FrozenDrag {
+        match self {
+            DragModel::ErgunWenYu(l) => FrozenDrag::ErgunWenYu(l.freeze(eps, rho, mu, d)),
+        }
+    }
+    /// beta/(1-eps) \[kg/(m3 s)\] from factors of [`DragModel::freeze`] of this model.
+    #[inline(always)]
+    pub fn frozen_beta_per_solid(&self, f: &FrozenDrag, slip: f64) -> f64 {
+        match (self, f) {
+            (DragModel::ErgunWenYu(l), FrozenDrag::ErgunWenYu(f)) => {
+                l.frozen_beta_per_solid(f, slip)
+            }
+        }
+    }
+}
+
+/// A drag model's slip-independent factors at one particle (see [`DragLaw::freeze`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum FrozenDrag {
+    ErgunWenYu(ErgunWenYuFrozen),
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The frozen factors give the direct closure to round-off on both sides of eps = 0.8 and
+    /// of Re = 1000 (relative 1e-14: a few roundings of a handful of operations).
+    #[test]
+    fn frozen_equals_direct() {
+        let m = DragModel::ErgunWenYu(ErgunWenYu);
+        let (mu, d) = (1.8e-5, 2e-3);
+        for eps in [0.2, 0.4, 0.6, 0.79, 0.8, 0.9, 0.99, 1.0] {
+            for rho in [0.39, 1.17] {
+                let f = m.freeze(eps, rho, mu, d);
+                for slip in [0.0, 1e-3, 0.1, 1.0, 5.0, 20.0, 200.0] {
+                    let direct = m.beta_per_solid(eps, rho, mu, slip, d);
+                    let frozen = m.frozen_beta_per_solid(&f, slip);
+                    assert!(
+                        (frozen - direct).abs() <= 1e-14 * direct.abs(),
+                        "eps {eps} rho {rho} slip {slip}: {frozen} against {direct}"
+                    );
+                }
+            }
         }
     }
 }

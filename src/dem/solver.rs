@@ -17,8 +17,8 @@
 
 use super::contact::{ContactInput, ContactLaw, ContactModel};
 use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
-use super::drag::DragModel;
-use super::heat::{effective_rate, gunn_nusselt};
+use super::drag::{DragModel, FrozenDrag};
+use super::heat::{effective_rate, gunn_nusselt_pr3};
 use super::linear_spring::LinearSpringDashpot;
 use super::neighbour::{NeighbourList, SearchBox, BLOCK, WALL_KEY0};
 use super::particles::Particles;
@@ -142,12 +142,9 @@ impl Finish<'_> {
                 let d = p.diameter[i];
                 let vol = PI / 6.0 * d * d * d;
                 let slip = sub(gas.u[i], v[k]);
-                let beta = vol
-                    * self
-                        .drag
-                        .beta_per_solid(gas.eps[i], gas.rho[i], gas.mu, norm(slip), d);
+                let beta = vol * self.drag.frozen_beta_per_solid(&gas.drag[i], norm(slip));
                 fs = axpy(fs, beta, slip);
-                fs = axpy(fs, -vol, gas.grad_p[i]);
+                fs = add(fs, gas.pressure_force[i]);
             }
             if self.damping > 0.0 {
                 fs = axpy(fs, -self.damping * p.mass[i], v[k]);
@@ -348,8 +345,13 @@ impl DemParams {
 /// Gas quantities interpolated to the particles for one macro step (particle order).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct GasAtParticles {
+    /// Gas velocity \[m/s\].
     pub u: Vec<V3>,
-    pub grad_p: Vec<V3>,
+    /// Pressure-gradient force -V grad p \[N\].
+    pub pressure_force: Vec<V3>,
+    /// The drag law's slip-independent factors (eps, rho, mu and d are fixed over the step).
+    pub drag: Vec<FrozenDrag>,
+    /// Gas density \[kg/m3\].
     pub rho: Vec<f64>,
     /// Porosity at the particle, clamped for the closures.
     pub eps: Vec<f64>,
@@ -362,7 +364,11 @@ impl GasAtParticles {
             return;
         }
         self.u = perm.iter().map(|&k| self.u[k as usize]).collect();
-        self.grad_p = perm.iter().map(|&k| self.grad_p[k as usize]).collect();
+        self.pressure_force = perm
+            .iter()
+            .map(|&k| self.pressure_force[k as usize])
+            .collect();
+        self.drag = perm.iter().map(|&k| self.drag[k as usize]).collect();
         self.rho = perm.iter().map(|&k| self.rho[k as usize]).collect();
         self.eps = perm.iter().map(|&k| self.eps[k as usize]).collect();
     }
@@ -566,7 +572,8 @@ impl DemSolver {
     /// Bytes held per particle (particle arrays, list, history, gas-at-particle arrays).
     pub fn bytes_per_particle(&self) -> f64 {
         let gas = self.gas.u.capacity() * 24
-            + self.gas.grad_p.capacity() * 24
+            + self.gas.pressure_force.capacity() * 24
+            + self.gas.drag.capacity() * std::mem::size_of::<FrozenDrag>()
             + (self.gas.rho.capacity() + self.gas.eps.capacity() + self.heat_rate.capacity()) * 8;
         (self.particles.bytes() + self.list.bytes() + gas) as f64 / self.len().max(1) as f64
     }
@@ -910,41 +917,62 @@ impl DemSolver {
 
     fn interpolate_now(&mut self, gas: &GasFields) -> Vec<f64> {
         let grad = self.kernel.gradient(&gas.p);
+        let porosity = &self.stencils.porosity;
+        // One record per cell (u, grad p, rho, porosity, T): a stencil cell is one contiguous
+        // read instead of nine scattered ones.
+        let cells: Vec<[f64; 9]> = (0..self.kernel.grid.cells())
+            .map(|c| {
+                [
+                    gas.u[0][c],
+                    gas.u[1][c],
+                    gas.u[2][c],
+                    grad[0][c],
+                    grad[1][c],
+                    grad[2][c],
+                    gas.rho[c],
+                    porosity[c],
+                    gas.t[c],
+                ]
+            })
+            .collect();
         let n = self.particles.len();
         // Filled in place (the arrays are reused from the last call).
         let mut at = std::mem::take(&mut self.gas);
         at.u.resize(n, [0.0; 3]);
-        at.grad_p.resize(n, [0.0; 3]);
+        at.pressure_force.resize(n, [0.0; 3]);
+        let no_drag = self.params.drag.freeze(1.0, 1.0, 1.0, 1.0);
+        at.drag.resize(n, no_drag);
         at.rho.resize(n, 0.0);
         at.eps.resize(n, 0.0);
         at.mu = gas.mu;
         let mut t_f = vec![0.0; n];
         let this = &*self;
-        let porosity = &self.stencils.porosity;
+        let (p, drag, mu) = (&self.particles, self.params.drag, gas.mu);
         at.u.par_chunks_mut(BLOCK)
-            .zip(at.grad_p.par_chunks_mut(BLOCK))
+            .zip(at.pressure_force.par_chunks_mut(BLOCK))
+            .zip(at.drag.par_chunks_mut(BLOCK))
             .zip(at.rho.par_chunks_mut(BLOCK))
             .zip(at.eps.par_chunks_mut(BLOCK))
             .zip(t_f.par_chunks_mut(BLOCK))
             .enumerate()
-            .for_each(|(b, ((((u, gp), rho), eps), tf))| {
+            .for_each(|(b, (((((u, pf), dr), rho), eps), tf))| {
                 for k in 0..u.len() {
-                    let (mut ru, mut rg, mut rr, mut re, mut rt) =
-                        ([0.0; 3], [0.0; 3], 0.0, 0.0, 0.0);
-                    this.for_each_cell(b * BLOCK + k, |c, w| {
-                        for (a, ga) in grad.iter().enumerate() {
-                            ru[a] += w * gas.u[a][c];
-                            rg[a] += w * ga[c];
+                    let i = b * BLOCK + k;
+                    let mut r = [0.0; 9];
+                    this.for_each_cell(i, |c, w| {
+                        let cv = &cells[c];
+                        for q in 0..9 {
+                            r[q] += w * cv[q];
                         }
-                        rr += w * gas.rho[c];
-                        re += w * porosity[c];
-                        rt += w * gas.t[c];
                     });
-                    u[k] = ru;
-                    gp[k] = rg;
-                    rho[k] = rr;
-                    eps[k] = re.clamp(EPS_MIN_CLOSURE, 1.0);
-                    tf[k] = rt;
+                    let vol = p.volume(i);
+                    let e = r[7].clamp(EPS_MIN_CLOSURE, 1.0);
+                    u[k] = [r[0], r[1], r[2]];
+                    pf[k] = [-vol * r[3], -vol * r[4], -vol * r[5]];
+                    rho[k] = r[6];
+                    eps[k] = e;
+                    dr[k] = drag.freeze(e, r[6], mu, p.diameter[i]);
+                    tf[k] = r[8];
                 }
             });
         self.gas = at;
@@ -963,11 +991,17 @@ impl DemSolver {
             .map(|b| {
                 let (a, e) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
                 let (mut lo, mut hi) = (usize::MAX, 0);
-                for i in a..e {
-                    self.for_each_cell(i, |c, _| {
-                        lo = lo.min(c);
-                        hi = hi.max(c);
-                    });
+                if self.stencils_current() {
+                    let cells = &self.stencils.blocks[b].cell;
+                    lo = cells.iter().fold(lo, |m, &c| m.min(c as usize));
+                    hi = cells.iter().fold(hi, |m, &c| m.max(c as usize));
+                } else {
+                    for i in a..e {
+                        self.for_each_cell(i, |c, _| {
+                            lo = lo.min(c);
+                            hi = hi.max(c);
+                        });
+                    }
                 }
                 if lo > hi {
                     return (0, Vec::new());
@@ -1025,7 +1059,7 @@ impl DemSolver {
         let vc = g.cell_volume();
         let p = &self.particles;
         let n = p.len();
-        let pr = gas.mu * gas.cp / gas.k_f;
+        let pr3 = (gas.mu * gas.cp / gas.k_f).cbrt();
         let drag = self.params.drag;
         let cp_p = self.params.cp;
         let gp = &self.gas;
@@ -1037,9 +1071,9 @@ impl DemSolver {
                 let d = p.diameter[i];
                 let slip = norm(sub(gp.u[i], p.v[i]));
                 let eps = gp.eps[i];
-                let b = p.volume(i) * drag.beta_per_solid(eps, gp.rho[i], gas.mu, slip, d);
+                let b = p.volume(i) * drag.frozen_beta_per_solid(&gp.drag[i], slip);
                 let re = eps * gp.rho[i] * slip * d / gas.mu;
-                let h = gunn_nusselt(eps, re, pr) * gas.k_f / d;
+                let h = gunn_nusselt_pr3(eps, re, pr3) * gas.k_f / d;
                 let m_cp = p.mass[i] * cp_p;
                 (b, effective_rate(h * PI * d * d, m_cp, dt_macro))
             })
