@@ -16,22 +16,26 @@ pub struct CampaignRun {
     pub scene: Scene,
 }
 
-/// The seed's Table 4 matrix: one Scene B preset per (size, flux, injection temperature), in
-/// the order given.
+/// The seed's Table 4 matrix: one Scene B preset per (size, flux, fill height, injection
+/// temperature), in the order given. A fill height other than the presets' 0.3 m is the
+/// fill-height sensitivity (run names end in `_h<fill>`).
 pub fn table4(
     sizes: &[u32],
     fluxes: &[f64],
     temperatures: &[u32],
+    fills: &[f64],
 ) -> Result<Vec<CampaignRun>, String> {
     let mut runs = Vec::new();
     for &d in sizes {
         for &f in fluxes {
-            for &t in temperatures {
-                let scene = crate::presets::scene_b(d, t, f)?;
-                runs.push(CampaignRun {
-                    name: scene.name.clone(),
-                    scene,
-                });
+            for &h in fills {
+                for &t in temperatures {
+                    let scene = crate::presets::scene_b_fill(d, t, f, h)?;
+                    runs.push(CampaignRun {
+                        name: scene.name.clone(),
+                        scene,
+                    });
+                }
             }
         }
     }

@@ -82,6 +82,10 @@ enum Command {
         /// Injection temperatures [K] (table4).
         #[arg(long, value_delimiter = ',', default_value = "900,700,500,300")]
         temperatures: Vec<u32>,
+        /// Filled bed heights [m] (table4): 0.3 is the presets' (the seed prints none); others
+        /// are the fill-height sensitivity, runs named `..._h<height>`.
+        #[arg(long, value_delimiter = ',', default_value = "0.3")]
+        fill_heights: Vec<f64>,
         /// Scene files (scenes).
         #[arg(long, value_delimiter = ',')]
         scenes: Vec<PathBuf>,
@@ -297,6 +301,7 @@ fn main() -> ExitCode {
             sizes,
             fluxes,
             temperatures,
+            fill_heights,
             scenes,
             out,
             t_end,
@@ -304,7 +309,9 @@ fn main() -> ExitCode {
             checkpoint_interval,
         } => (|| {
             let runs = match what.as_str() {
-                "table4" => hotbed::campaign::table4(&sizes, &fluxes, &temperatures)?,
+                "table4" => {
+                    hotbed::campaign::table4(&sizes, &fluxes, &temperatures, &fill_heights)?
+                }
                 "scenes" if !scenes.is_empty() => hotbed::campaign::from_files(&scenes)?,
                 "scenes" => return Err("campaign scenes: give --scenes a.toml,b.toml".into()),
                 other => {

@@ -19,6 +19,27 @@ pub const NAMES: [&str; 3] = [
 /// (300, 500, 700 or 900 K) and nozzle mass flux (17.55 or 11.7 kg/(m2 s)), from Table 2.
 /// The filled bed height is not printed in the seed: 0.3 m is used (stated in the summary).
 pub fn scene_b(d_mm: u32, t_inj: u32, flux: f64) -> Result<Scene, String> {
+    scene_b_fill(d_mm, t_inj, flux, SCENE_B_FILL)
+}
+
+/// The Scene B presets' filled bed height \[m\] (an assumption: the seed does not print it).
+pub const SCENE_B_FILL: f64 = 0.3;
+
+/// [`scene_b`] filled to `fill` m instead of [`SCENE_B_FILL`] (the fill-height sensitivity); its
+/// name ends in `_h<fill>` (`scene_b_d2_t900_f17.55_h0.2`).
+pub fn scene_b_fill(d_mm: u32, t_inj: u32, flux: f64, fill: f64) -> Result<Scene, String> {
+    if !(fill > 0.0 && fill <= 0.45) {
+        return Err(format!(
+            "scene B: fill height {fill} m must lie in (0, 0.45] m (the column is 0.6 m tall \
+             and the bed expands)"
+        ));
+    }
+    // The presets keep their names and text; a variant says its height in both.
+    let (suffix, filled) = if fill == SCENE_B_FILL {
+        (String::new(), String::new())
+    } else {
+        (format!("_h{fill}"), format!(", filled to {fill} m"))
+    };
     // Table 2(c): u_bg, k_n, k_t, depth, grid.
     let (u_bg, k_n, k_t, depth, nx) = match d_mm {
         1 => (0.6, 7000.0, 2248.9, 0.010, 30),
@@ -50,8 +71,8 @@ pub fn scene_b(d_mm: u32, t_inj: u32, flux: f64) -> Result<Scene, String> {
     let u_inj = flux / rho;
     let text = format!(
         r#"
-name = "scene_b_d{d_mm}_t{t_inj}_f{flux}"
-description = "seed Scene B: {d_mm} mm glass, {t_inj} K injection at {flux} kg/(m2 s)"
+name = "scene_b_d{d_mm}_t{t_inj}_f{flux}{suffix}"
+description = "seed Scene B: {d_mm} mm glass, {t_inj} K injection at {flux} kg/(m2 s){filled}"
 [time]
 t_end = 0.6
 dt_fluid = 2.5e-5
@@ -96,13 +117,13 @@ beta_0 = 0.33
 friction = 0.1
 k_n = {k_n}
 k_t = {k_t}
-bed = {{ kind = "fill", height = 0.3, seed = 1 }}
+bed = {{ kind = "fill", height = {fill}, seed = 1 }}
 [coupling]
 scheme = "gauss_seidel_dem_first"
 [preparation]
 fluidize = true
 [output]
-dir = "out/scene_b_d{d_mm}_t{t_inj}"
+dir = "out/scene_b_d{d_mm}_t{t_inj}{suffix}"
 vtk_interval = 0.05
 series_interval = 0.0025
 snapshot_times = [0.1, 0.2, 0.3, 0.4, 0.5]
@@ -119,14 +140,15 @@ pub fn preset(name: &str) -> Option<Result<Scene, SceneError>> {
         "default" => Some(Scene::from_toml(DEFAULT, "scenes/default.toml (embedded)")),
         "scene_a" => Some(Scene::from_toml(SCENE_A, "scenes/scene_a.toml (embedded)")),
         n if n.starts_with("scene_b") => {
-            let (mut d, mut t, mut f) = (2u32, 700u32, 17.55f64);
+            let (mut d, mut t, mut f, mut h) = (2u32, 700u32, 17.55f64, SCENE_B_FILL);
             for part in n["scene_b".len()..].split('_').filter(|p| !p.is_empty()) {
                 let bad = || SceneError::Invalid {
                     file: "(preset)".into(),
                     key: "name".into(),
                     value: n.to_string(),
                     why: format!(
-                        "cannot read `{part}`: use d1|d2|d3, t300|t500|t700|t900, f17.55|f11.7"
+                        "cannot read `{part}`: use d1|d2|d3, t300|t500|t700|t900, f17.55|f11.7, \
+                         h<fill height in m>"
                     ),
                 };
                 // Split after the first character, not the first byte: a name may hold any
@@ -139,13 +161,14 @@ pub fn preset(name: &str) -> Option<Result<Scene, SceneError>> {
                     'd' => v.parse().map(|x| d = x).is_ok(),
                     't' => v.parse().map(|x| t = x).is_ok(),
                     'f' => v.parse::<f64>().map(|x| f = x).is_ok(),
+                    'h' => v.parse::<f64>().map(|x| h = x).is_ok(),
                     _ => false,
                 };
                 if !parsed {
                     return Some(Err(bad()));
                 }
             }
-            Some(scene_b(d, t, f).map_err(|why| SceneError::Invalid {
+            Some(scene_b_fill(d, t, f, h).map_err(|why| SceneError::Invalid {
                 file: "(preset)".into(),
                 key: "name".into(),
                 value: n.to_string(),

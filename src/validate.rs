@@ -7,6 +7,7 @@
 use crate::analysis::davidson;
 use crate::analysis::fit::{fit_decay, DecayMethod, DecaySeries};
 use crate::plot::{line_plot_png, Series};
+use crate::presets::SCENE_B_FILL;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -41,6 +42,8 @@ pub struct RunData {
     pub d_mm: u32,
     pub t_inj: u32,
     pub flux: f64,
+    /// Filled bed height \[m\] ([`SCENE_B_FILL`] for the presets; others are the sensitivity).
+    pub fill_height: f64,
     pub finished: bool,
     pub scene: crate::scene::Scene,
     /// (t, found, diameter, z, T_mean) per series row.
@@ -48,12 +51,17 @@ pub struct RunData {
     pub rise_velocity: Option<f64>,
 }
 
-/// Parse `scene_b_d2_t700_f17.55`.
-pub fn parse_name(name: &str) -> Option<(u32, u32, f64)> {
+/// Parse `scene_b_d2_t700_f17.55` and the fill-height variant `scene_b_d2_t700_f17.55_h0.2`:
+/// (size mm, injection K, flux, fill height m).
+pub fn parse_name(name: &str) -> Option<(u32, u32, f64, f64)> {
     let rest = name.strip_prefix("scene_b_d")?;
     let (d, rest) = rest.split_once("_t")?;
-    let (t, f) = rest.split_once("_f")?;
-    Some((d.parse().ok()?, t.parse().ok()?, f.parse().ok()?))
+    let (t, rest) = rest.split_once("_f")?;
+    let (f, h) = match rest.split_once("_h") {
+        Some((f, h)) => (f, h.parse().ok()?),
+        None => (rest, SCENE_B_FILL),
+    };
+    Some((d.parse().ok()?, t.parse().ok()?, f.parse().ok()?, h))
 }
 
 /// Read every run folder of `campaign` whose name is a Scene B preset and that has a series.
@@ -72,7 +80,7 @@ pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
             .unwrap_or_default()
             .to_string_lossy()
             .to_string();
-        let Some((d, t, f)) = parse_name(&name) else {
+        let Some((d, t, f, h)) = parse_name(&name) else {
             continue;
         };
         let series = dir.join("series.csv");
@@ -113,8 +121,9 @@ pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
             d_mm: d,
             t_inj: t,
             flux: f,
+            fill_height: h,
             finished: crate::campaign::finished(&dir).is_some(),
-            scene: crate::presets::scene_b(d, t, f)?,
+            scene: crate::presets::scene_b_fill(d, t, f, h)?,
             rows,
             rise_velocity: summary["bubble"]["rise_velocity_m_s"].as_f64(),
         });
@@ -162,10 +171,92 @@ fn plateau_diameter(r: &RunData) -> Option<(f64, f64)> {
     Some((m, s))
 }
 
+/// The initial drop alone: each series from t0 until theta first falls below
+/// [`THETA_INITIAL`], fitted together.
+fn initial_drop(series: &[DecaySeries]) -> Option<crate::analysis::fit::DecayFit> {
+    let mut early = Vec::new();
+    for s in series {
+        if let Ok(p) = s.normalised(T0) {
+            early.extend(p.into_iter().take_while(|x| x.1 >= THETA_INITIAL));
+        }
+    }
+    crate::analysis::fit::fit_decay_points(&early, DecayMethod::LogLinear).ok()
+}
+
+/// One run's own rates: (whole decay, its relative se; initial drop, its relative se), NaN
+/// where there is no fit.
+fn own_rates(r: &RunData) -> [f64; 4] {
+    let Some(s) = decay_series(r) else {
+        return [f64::NAN; 4];
+    };
+    let whole = fit_decay(std::slice::from_ref(&s), T0, DecayMethod::LogLinear).ok();
+    let init = initial_drop(std::slice::from_ref(&s));
+    let pick = |f: Option<crate::analysis::fit::DecayFit>| {
+        f.map_or((f64::NAN, f64::NAN), |f| (f.k, f.rel_se()))
+    };
+    let ((k, kse), (i, ise)) = (pick(whole), pick(init));
+    [k, kse, i, ise]
+}
+
+/// The fill-height sensitivity: every run filled to another height than the presets', beside
+/// the preset run of the same size, temperature and flux (each run's own rates: one
+/// temperature, so not the lumped Table 4 fit). Writes `fill_height.csv`.
+fn fill_sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
+    let variants: Vec<&RunData> = all
+        .iter()
+        .filter(|r| r.fill_height != SCENE_B_FILL)
+        .collect();
+    if variants.is_empty() {
+        return Ok(());
+    }
+    let mut csv = String::from("run,d_mm,t_inj_K,flux,fill_height_m,finished,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct,plateau_diameter_m\n");
+    let _ = writeln!(md, "\n## Fill-height sensitivity (each run's own rates, one temperature)\n\n| d (mm) | T_inj (K) | flux | fill height (m) | finished | whole decay (1/s) | initial drop (1/s) | plateau d_b (m) |\n|---|---|---|---|---|---|---|---|");
+    let mut rows: Vec<&RunData> = Vec::new();
+    for v in &variants {
+        if let Some(base) = all.iter().find(|r| {
+            r.fill_height == SCENE_B_FILL
+                && (r.d_mm, r.t_inj) == (v.d_mm, v.t_inj)
+                && r.flux == v.flux
+        }) {
+            rows.push(base);
+        }
+        rows.push(v);
+    }
+    for r in rows {
+        let [k, kse, i, ise] = own_rates(r);
+        let db = plateau_diameter(r).map_or(f64::NAN, |x| x.0);
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{k},{},{i},{},{db}",
+            r.name,
+            r.d_mm,
+            r.t_inj,
+            r.flux,
+            r.fill_height,
+            r.finished,
+            100.0 * kse,
+            100.0 * ise
+        );
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {k:.2} ± {:.1} % | {i:.2} ± {:.1} % | {db:.4} |",
+            r.d_mm,
+            r.t_inj,
+            r.flux,
+            r.fill_height,
+            if r.finished { "yes" } else { "no (partial)" },
+            100.0 * kse,
+            100.0 * ise
+        );
+    }
+    let f = out.join("fill_height.csv");
+    std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
+}
+
 /// Write the report for the runs of `campaign` into `out`; returns the path of results.md.
 pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
-    let runs = read_runs(campaign)?;
-    if runs.is_empty() {
+    let all = read_runs(campaign)?;
+    if all.is_empty() {
         return Err(format!(
             "{}: no Scene B run folders with a series.csv (run `hotbed campaign table4` first)",
             campaign.display()
@@ -180,9 +271,9 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         campaign.display()
     );
     // Runs.
-    let mut csv = String::from("run,finished,t_last_s,plateau_diameter_m,plateau_diameter_sd_m,rise_velocity_m_s,decay_rate_single_1_s\n");
+    let mut csv = String::from("run,fill_height_m,finished,t_last_s,plateau_diameter_m,plateau_diameter_sd_m,rise_velocity_m_s,decay_rate_single_1_s\n");
     let _ = writeln!(md, "## Runs\n\n| run | finished | last t (s) | plateau d_b (m) | U_b (m/s) | own decay rate (1/s) |\n|---|---|---|---|---|---|");
-    for r in &runs {
+    for r in &all {
         let t_last = r.rows.last().map(|x| x[0]).unwrap_or(0.0);
         let (db, dbs) = plateau_diameter(r).unwrap_or((f64::NAN, f64::NAN));
         let k1 = decay_series(r)
@@ -192,8 +283,8 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         let ub = r.rise_velocity.unwrap_or(f64::NAN);
         let _ = writeln!(
             csv,
-            "{},{},{t_last},{db},{dbs},{ub},{k1}",
-            r.name, r.finished
+            "{},{},{},{t_last},{db},{dbs},{ub},{k1}",
+            r.name, r.fill_height, r.finished
         );
         let _ = writeln!(
             md,
@@ -204,6 +295,12 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     }
     let f = out.join("runs.csv");
     std::fs::write(&f, csv).map_err(|e| io(&f, e))?;
+    fill_sensitivity(&all, &mut md, out)?;
+    // The seed's tables and figures: the presets' fill height only.
+    let runs: Vec<RunData> = all
+        .into_iter()
+        .filter(|r| r.fill_height == SCENE_B_FILL)
+        .collect();
     // Table 4 and Fig. 10: one lumped fit per (size, flux), finished runs only.
     let mut groups: BTreeMap<(u32, String), Vec<&RunData>> = BTreeMap::new();
     for r in runs.iter().filter(|r| r.finished) {
@@ -228,15 +325,7 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         let Ok(fit) = fit_decay(&series, T0, DecayMethod::LogLinear) else {
             continue;
         };
-        // The initial drop alone: each series until theta first falls below THETA_INITIAL.
-        let mut early = Vec::new();
-        for s in &series {
-            if let Ok(p) = s.normalised(T0) {
-                early.extend(p.into_iter().take_while(|x| x.1 >= THETA_INITIAL));
-            }
-        }
-        let init = crate::analysis::fit::fit_decay_points(&early, DecayMethod::LogLinear).ok();
-        let (ik, ise) = init
+        let (ik, ise) = initial_drop(&series)
             .map(|f| (f.k, 100.0 * f.rel_se()))
             .unwrap_or((f64::NAN, f64::NAN));
         let dbs: Vec<f64> = rs

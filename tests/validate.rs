@@ -77,6 +77,17 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
         false,
         &mut rng,
     );
+    // A fill-height variant with another rate: in its own table, not in Table 4's fit.
+    let k_h = 20.0;
+    fake_run(
+        &camp,
+        "scene_b_d2_t900_f17.55_h0.2",
+        900.0,
+        k_h,
+        0.05,
+        true,
+        &mut rng,
+    );
     let out = tmp.path().join("validation");
     let md = hotbed::validate::report(&camp, &out).unwrap();
     let text = std::fs::read_to_string(&md).unwrap();
@@ -117,8 +128,59 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
         assert!(out.join(png).is_file(), "{png}");
     }
     assert!(text.contains("no (partial)"), "{text}");
+    // The fill-height table: the preset's 900 K run beside the variant, each with its own rate.
+    let fh = std::fs::read_to_string(out.join("fill_height.csv")).unwrap();
+    let rate_of = |name: &str| -> (f64, f64) {
+        let l = fh
+            .lines()
+            .find(|l| l.starts_with(&format!("{name},")))
+            .unwrap_or_else(|| panic!("{name} not in {fh}"));
+        let f: Vec<&str> = l.split(',').collect();
+        (f[4].parse().unwrap(), f[6].parse().unwrap())
+    };
+    let (h0, k0) = rate_of("scene_b_d2_t900_f17.55");
+    let (h1, k1) = rate_of("scene_b_d2_t900_f17.55_h0.2");
+    assert_eq!((h0, h1), (0.3, 0.2), "{fh}");
+    // One run of 1 % noise: its own rate within 10 %.
+    assert!((k0 - k).abs() < 0.1 * k, "{k0} vs {k}");
+    assert!((k1 - k_h).abs() < 0.1 * k_h, "{k1} vs {k_h}");
+    assert!(text.contains("## Fill-height sensitivity"), "{text}");
     assert!(
         text.contains("2 mm, 17.55: hotter jet, bigger bubble: yes"),
         "{text}"
     );
+}
+
+/// The fill-height variant of a preset: named `..._h<fill>`, filled to that height, and the
+/// campaign matrix carries it; the preset itself keeps its name and 0.3 m.
+#[test]
+fn fill_height_variant_presets() {
+    use hotbed::scene::Bed;
+    let v = hotbed::presets::load("scene_b_d2_t900_f17.55_h0.2").unwrap();
+    assert_eq!(v.name, "scene_b_d2_t900_f17.55_h0.2");
+    let Bed::Fill { height, .. } = v.particles.bed else {
+        panic!("not a fill bed")
+    };
+    assert_eq!(height, 0.2);
+    let base = hotbed::presets::load("scene_b_d2_t900_f17.55").unwrap();
+    assert_eq!(base.name, "scene_b_d2_t900_f17.55");
+    let Bed::Fill { height, .. } = base.particles.bed else {
+        panic!("not a fill bed")
+    };
+    assert_eq!(height, hotbed::presets::SCENE_B_FILL);
+    let runs = hotbed::campaign::table4(&[2], &[17.55], &[900], &[0.3, 0.2]).unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+    assert_eq!(
+        names,
+        ["scene_b_d2_t900_f17.55", "scene_b_d2_t900_f17.55_h0.2"]
+    );
+    assert_eq!(
+        hotbed::validate::parse_name("scene_b_d2_t900_f17.55_h0.2"),
+        Some((2, 900, 17.55, 0.2))
+    );
+    // Out of range: refused with the value named.
+    let e = hotbed::presets::load("scene_b_d2_h0.7")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("0.7"), "{e}");
 }
