@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Copy the small result files of a campaign's runs into validation/runs (series, summary,
 # snapshot PNGs; no VTK, no checkpoints) and regenerate the tables and figures.
-#   bash validation/update.sh [CAMPAIGN_DIR]     (default ~/.cache/hotbed/campaign)
+#   bash validation/update.sh [CAMPAIGN_DIR]     (default ~/.cache/hotbed/campaign; run it once per
+#   campaign folder)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CAMP=${1:-$HOME/.cache/hotbed/campaign}
@@ -14,5 +15,9 @@ for d in "$CAMP"/scene_b_*; do
     [ -f "$d/$f" ] && cp "$d/$f" "validation/runs/$n/"
   done
 done
-[ -f "$CAMP/campaign.json" ] && cp "$CAMP/campaign.json" validation/runs/
+# One campaign state per campaign folder: ~/.cache/hotbed/campaign's as campaign.json, another's
+# (e.g. campaign2) as campaign-campaign2.json.
+name=$(basename "$CAMP"); dst=campaign.json
+[ "$name" = campaign ] || dst="campaign-$name.json"
+[ -f "$CAMP/campaign.json" ] && cp "$CAMP/campaign.json" "validation/runs/$dst"
 ./target/release/hotbed validate validation/runs --out validation
