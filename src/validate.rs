@@ -44,6 +44,8 @@ pub struct RunData {
     pub flux: f64,
     /// Filled bed height \[m\] ([`SCENE_B_FILL`] for the presets; others are the sensitivity).
     pub fill_height: f64,
+    /// A sensitivity check's suffix ([`RunName::variant`]); None for a preset run.
+    pub variant: Option<String>,
     pub finished: bool,
     pub scene: crate::scene::Scene,
     /// (t, found, diameter, z, T_mean) per series row.
@@ -51,17 +53,41 @@ pub struct RunData {
     pub rise_velocity: Option<f64>,
 }
 
-/// Parse `scene_b_d2_t700_f17.55` and the fill-height variant `scene_b_d2_t700_f17.55_h0.2`:
-/// (size mm, injection K, flux, fill height m).
-pub fn parse_name(name: &str) -> Option<(u32, u32, f64, f64)> {
+/// What a run folder's name says: `scene_b_d2_t700_f17.55` (a preset), a fill-height variant
+/// `scene_b_d2_t700_f17.55_h0.2`, or another sensitivity check `scene_b_d3_t900_f17.55_<tag>`
+/// (e.g. `friction0.3`: the preset with one stated change, made from a scene file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunName {
+    pub d_mm: u32,
+    pub t_inj: u32,
+    pub flux: f64,
+    /// Filled bed height \[m\] ([`SCENE_B_FILL`] unless the name says `_h<m>`).
+    pub fill_height: f64,
+    /// The suffix after the flux (`h0.2`, `friction0.3`); None for a preset run.
+    pub variant: Option<String>,
+}
+
+/// Parse a run folder's name ([`RunName`]).
+pub fn parse_name(name: &str) -> Option<RunName> {
     let rest = name.strip_prefix("scene_b_d")?;
     let (d, rest) = rest.split_once("_t")?;
     let (t, rest) = rest.split_once("_f")?;
-    let (f, h) = match rest.split_once("_h") {
-        Some((f, h)) => (f, h.parse().ok()?),
-        None => (rest, SCENE_B_FILL),
+    let (f, variant) = match rest.split_once('_') {
+        Some((f, v)) if !v.is_empty() => (f, Some(v.to_string())),
+        Some(_) => return None,
+        None => (rest, None),
     };
-    Some((d.parse().ok()?, t.parse().ok()?, f.parse().ok()?, h))
+    let fill_height = match variant.as_deref().and_then(|v| v.strip_prefix('h')) {
+        Some(h) => h.parse().ok()?,
+        None => SCENE_B_FILL,
+    };
+    Some(RunName {
+        d_mm: d.parse().ok()?,
+        t_inj: t.parse().ok()?,
+        flux: f.parse().ok()?,
+        fill_height,
+        variant,
+    })
 }
 
 /// Read every run folder of `campaign` whose name is a Scene B preset and that has a series.
@@ -80,7 +106,14 @@ pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
             .unwrap_or_default()
             .to_string_lossy()
             .to_string();
-        let Some((d, t, f, h)) = parse_name(&name) else {
+        let Some(RunName {
+            d_mm: d,
+            t_inj: t,
+            flux: f,
+            fill_height: h,
+            variant,
+        }) = parse_name(&name)
+        else {
             continue;
         };
         let series = dir.join("series.csv");
@@ -122,6 +155,7 @@ pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
             t_inj: t,
             flux: f,
             fill_height: h,
+            variant,
             finished: crate::campaign::finished(&dir).is_some(),
             scene: crate::presets::scene_b_fill(d, t, f, h)?,
             rows,
@@ -198,36 +232,38 @@ fn own_rates(r: &RunData) -> [f64; 4] {
     [k, kse, i, ise]
 }
 
-/// The fill-height sensitivity: every run filled to another height than the presets', beside
-/// the preset run of the same size, temperature and flux (each run's own rates: one
-/// temperature, so not the lumped Table 4 fit). Writes `fill_height.csv`.
-fn fill_sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
-    let variants: Vec<&RunData> = all
-        .iter()
-        .filter(|r| r.fill_height != SCENE_B_FILL)
-        .collect();
+/// The sensitivity checks: every variant run (another fill height, or a stated change such as
+/// the friction) beside the preset run of the same size, temperature and flux, each with its
+/// own rates (one temperature, so not the lumped Table 4 fit). A check that ends earlier than
+/// the preset run is compared with the preset run cut to the same end time. Writes
+/// `sensitivity.csv`.
+fn sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
+    let variants: Vec<&RunData> = all.iter().filter(|r| r.variant.is_some()).collect();
     if variants.is_empty() {
         return Ok(());
     }
-    let mut csv = String::from("run,d_mm,t_inj_K,flux,fill_height_m,finished,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct,plateau_diameter_m\n");
-    let _ = writeln!(md, "\n## Fill-height sensitivity (each run's own rates, one temperature)\n\n| d (mm) | T_inj (K) | flux | fill height (m) | finished | whole decay (1/s) | initial drop (1/s) | plateau d_b (m) |\n|---|---|---|---|---|---|---|---|");
-    let mut rows: Vec<&RunData> = Vec::new();
+    let mut csv = String::from("run,variant,d_mm,t_inj_K,flux,fill_height_m,finished,t_last_s,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct,plateau_diameter_m\n");
+    let _ = writeln!(md, "\n## Sensitivity checks (each run's own rates, one temperature; the preset run cut to the check's end)\n\n| d (mm) | T_inj (K) | flux | variant | fill height (m) | finished | to t (s) | whole decay (1/s) | initial drop (1/s) | plateau d_b (m) |\n|---|---|---|---|---|---|---|---|---|---|");
+    let mut rows: Vec<RunData> = Vec::new();
     for v in &variants {
+        let t_last = v.rows.last().map_or(0.0, |x| x[0]);
         if let Some(base) = all.iter().find(|r| {
-            r.fill_height == SCENE_B_FILL
-                && (r.d_mm, r.t_inj) == (v.d_mm, v.t_inj)
-                && r.flux == v.flux
+            r.variant.is_none() && (r.d_mm, r.t_inj) == (v.d_mm, v.t_inj) && r.flux == v.flux
         }) {
-            rows.push(base);
+            let mut cut = base.clone();
+            cut.rows.retain(|x| x[0] <= t_last + 1e-9);
+            rows.push(cut);
         }
-        rows.push(v);
+        rows.push((*v).clone());
     }
-    for r in rows {
+    for r in &rows {
         let [k, kse, i, ise] = own_rates(r);
         let db = plateau_diameter(r).map_or(f64::NAN, |x| x.0);
+        let t_last = r.rows.last().map_or(0.0, |x| x[0]);
+        let variant = r.variant.as_deref().unwrap_or("preset");
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{k},{},{i},{},{db}",
+            "{},{variant},{},{},{},{},{},{t_last},{k},{},{i},{},{db}",
             r.name,
             r.d_mm,
             r.t_inj,
@@ -239,7 +275,7 @@ fn fill_sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), 
         );
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {k:.2} ± {:.1} % | {i:.2} ± {:.1} % | {db:.4} |",
+            "| {} | {} | {} | {variant} | {} | {} | {t_last:.3} | {k:.2} ± {:.1} % | {i:.2} ± {:.1} % | {db:.4} |",
             r.d_mm,
             r.t_inj,
             r.flux,
@@ -249,7 +285,7 @@ fn fill_sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), 
             100.0 * ise
         );
     }
-    let f = out.join("fill_height.csv");
+    let f = out.join("sensitivity.csv");
     std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
 }
 
@@ -295,12 +331,9 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     }
     let f = out.join("runs.csv");
     std::fs::write(&f, csv).map_err(|e| io(&f, e))?;
-    fill_sensitivity(&all, &mut md, out)?;
-    // The seed's tables and figures: the presets' fill height only.
-    let runs: Vec<RunData> = all
-        .into_iter()
-        .filter(|r| r.fill_height == SCENE_B_FILL)
-        .collect();
+    sensitivity(&all, &mut md, out)?;
+    // The seed's tables and figures: the preset runs only.
+    let runs: Vec<RunData> = all.into_iter().filter(|r| r.variant.is_none()).collect();
     // Table 4 and Fig. 10: one lumped fit per (size, flux), finished runs only.
     let mut groups: BTreeMap<(u32, String), Vec<&RunData>> = BTreeMap::new();
     for r in runs.iter().filter(|r| r.finished) {

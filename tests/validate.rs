@@ -88,6 +88,16 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
         true,
         &mut rng,
     );
+    // Another check that ends at 0.3 s: the preset run is cut to 0.3 s beside it.
+    fake_run(
+        &camp,
+        "scene_b_d2_t900_f17.55_friction0.3",
+        900.0,
+        k,
+        0.05,
+        false,
+        &mut rng,
+    );
     let out = tmp.path().join("validation");
     let md = hotbed::validate::report(&camp, &out).unwrap();
     let text = std::fs::read_to_string(&md).unwrap();
@@ -129,14 +139,14 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
     }
     assert!(text.contains("no (partial)"), "{text}");
     // The fill-height table: the preset's 900 K run beside the variant, each with its own rate.
-    let fh = std::fs::read_to_string(out.join("fill_height.csv")).unwrap();
+    let fh = std::fs::read_to_string(out.join("sensitivity.csv")).unwrap();
     let rate_of = |name: &str| -> (f64, f64) {
         let l = fh
             .lines()
             .find(|l| l.starts_with(&format!("{name},")))
             .unwrap_or_else(|| panic!("{name} not in {fh}"));
         let f: Vec<&str> = l.split(',').collect();
-        (f[4].parse().unwrap(), f[6].parse().unwrap())
+        (f[5].parse().unwrap(), f[8].parse().unwrap())
     };
     let (h0, k0) = rate_of("scene_b_d2_t900_f17.55");
     let (h1, k1) = rate_of("scene_b_d2_t900_f17.55_h0.2");
@@ -144,7 +154,13 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
     // One run of 1 % noise: its own rate within 10 %.
     assert!((k0 - k).abs() < 0.1 * k, "{k0} vs {k}");
     assert!((k1 - k_h).abs() < 0.1 * k_h, "{k1} vs {k_h}");
-    assert!(text.contains("## Fill-height sensitivity"), "{text}");
+    assert!(text.contains("## Sensitivity checks"), "{text}");
+    let t_lasts: Vec<f64> = fh
+        .lines()
+        .filter(|l| l.starts_with("scene_b_d2_t900_f17.55,"))
+        .map(|l| l.split(',').nth(7).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(t_lasts, [0.3, 0.5], "{fh}");
     assert!(
         text.contains("2 mm, 17.55: hotter jet, bigger bubble: yes"),
         "{text}"
@@ -174,10 +190,18 @@ fn fill_height_variant_presets() {
         names,
         ["scene_b_d2_t900_f17.55", "scene_b_d2_t900_f17.55_h0.2"]
     );
+    let n = hotbed::validate::parse_name("scene_b_d2_t900_f17.55_h0.2").unwrap();
     assert_eq!(
-        hotbed::validate::parse_name("scene_b_d2_t900_f17.55_h0.2"),
-        Some((2, 900, 17.55, 0.2))
+        (n.d_mm, n.t_inj, n.flux, n.fill_height),
+        (2, 900, 17.55, 0.2)
     );
+    assert_eq!(n.variant.as_deref(), Some("h0.2"));
+    // Another stated change: a variant with the presets' fill height.
+    let n = hotbed::validate::parse_name("scene_b_d3_t900_f17.55_friction0.3").unwrap();
+    assert_eq!((n.d_mm, n.flux, n.fill_height), (3, 17.55, 0.3));
+    assert_eq!(n.variant.as_deref(), Some("friction0.3"));
+    let n = hotbed::validate::parse_name("scene_b_d3_t900_f17.55").unwrap();
+    assert_eq!(n.variant, None);
     // Out of range: refused with the value named.
     let e = hotbed::presets::load("scene_b_d2_h0.7")
         .unwrap_err()
