@@ -312,10 +312,7 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     for r in &all {
         let t_last = r.rows.last().map(|x| x[0]).unwrap_or(0.0);
         let (db, dbs) = plateau_diameter(r).unwrap_or((f64::NAN, f64::NAN));
-        let k1 = decay_series(r)
-            .and_then(|s| fit_decay(&[s], T0, DecayMethod::LogLinear).ok())
-            .map(|f| f.k)
-            .unwrap_or(f64::NAN);
+        let k1 = own_rates(r)[0];
         let ub = r.rise_velocity.unwrap_or(f64::NAN);
         let _ = writeln!(
             csv,

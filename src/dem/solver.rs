@@ -355,7 +355,6 @@ pub struct GasAtParticles {
     pub rho: Vec<f64>,
     /// Porosity at the particle, clamped for the closures.
     pub eps: Vec<f64>,
-    pub mu: f64,
 }
 
 impl GasAtParticles {
@@ -944,7 +943,6 @@ impl DemSolver {
         at.drag.resize(n, no_drag);
         at.rho.resize(n, 0.0);
         at.eps.resize(n, 0.0);
-        at.mu = gas.mu;
         let mut t_f = vec![0.0; n];
         let this = &*self;
         let (p, drag, mu) = (&self.particles, self.params.drag, gas.mu);
