@@ -325,6 +325,11 @@ pub struct Particles {
     /// Coulomb friction coefficient mu_f (not printed in the seed; 0.1 by default).
     #[serde(default = "friction_default")]
     pub friction: f64,
+    /// Coulomb friction of particle-wall contacts; `friction` when absent (the seed prints
+    /// neither). A sensitivity knob: the front and back walls of a pseudo-2D bed carry part of
+    /// its weight through it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wall_friction: Option<f64>,
     /// Normal spring stiffness k_n \[N/m\].
     #[serde(deserialize_with = "u::stiffness")]
     pub k_n: f64,
@@ -887,6 +892,9 @@ impl Check<'_> {
             self.in_range(key, v, 0.0, 1.0, "a restitution coefficient lies in (0, 1]")?;
         }
         self.non_negative("particles.friction", p.friction)?;
+        if let Some(mu) = p.wall_friction {
+            self.non_negative("particles.wall_friction", mu)?;
+        }
         self.positive("particles.k_n", p.k_n)?;
         if let Some(kt) = p.k_t {
             self.positive("particles.k_t", kt)?;

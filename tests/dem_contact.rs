@@ -271,6 +271,65 @@ fn oblique_wall_impact() {
     }
 }
 
+/// A wall friction of its own (`particles.wall_friction`): the gross-sliding wall impact above
+/// follows the wall's mu_w = 0.3 (V_t' = V_t - mu_w (1+e') V_n to round-off), while two spheres
+/// in the same solver follow the particles' mu_p = 0.1. The spheres meet head-on at +-V_n along
+/// z, both spinning about y at R w = 3 m/s, so their contact points slide past each other at
+/// 6 m/s without moving apart sideways: each gets the tangential impulse mu_p m (1+e') V_n,
+/// V_x' = -+ mu_p (1+e') V_n (sliding throughout). The sideways drift, up to mu_p (1+e) V_n t_c,
+/// tilts the normal by up to that over d, which adds its own sideways push: relative to the
+/// friction's mu_p, an error of at most V_n t_c / d (1+e) = 0.7 % at V_n = 0.1 m/s (tolerance 1 %;
+/// mu_w would give 3 times the impulse).
+#[test]
+fn wall_friction_of_its_own() {
+    let m_p = 0.1;
+    let m_w = 0.3;
+    let e = 0.97;
+    let v_n = 1.0;
+    let v_t = 3.0;
+    let r = 0.5 * D;
+    let l = law(e, 0.33, m_p, true).with_wall_friction(m_w);
+    let t_c = {
+        use hotbed::dem::contact::ContactLaw;
+        l.contact_time(0.5 * mass())
+    };
+    let dt = t_c / 100.0;
+    // The wall.
+    let mut p = Particles::default();
+    p.push([0.002, 0.01, r + 1e-6], D, RHO_P, 300.0, false);
+    p.v[0] = [v_t, 0.0, -v_n];
+    let mut s = solver(p, l.clone(), dt, Integrator::Euler);
+    collide(&mut s);
+    let v = s.particles.v[0];
+    let e_real = v[2] / v_n;
+    let expect = v_t - m_w * (1.0 + e_real) * v_n;
+    println!(
+        "wall: V_t' = {:.6} (expect {expect:.6} with mu_w = {m_w})",
+        v[0]
+    );
+    assert!((v[0] - expect).abs() < 1e-9 * v_t);
+    // Two spheres, normal along z, far from every wall.
+    let mut p = Particles::default();
+    p.push([0.01, 0.01, 0.01 - r - 1e-6], D, RHO_P, 300.0, false);
+    p.push([0.01, 0.01, 0.01 + r + 1e-6], D, RHO_P, 300.0, false);
+    let v_n = 0.1;
+    p.v[0] = [0.0, 0.0, v_n];
+    p.v[1] = [0.0, 0.0, -v_n];
+    p.w[0] = [0.0, v_t / r, 0.0];
+    p.w[1] = [0.0, v_t / r, 0.0];
+    let mut s = solver(p, l, dt, Integrator::Euler);
+    collide(&mut s);
+    let v = s.particles.v[0];
+    let e_real = -v[2] / v_n;
+    let expect = -m_p * (1.0 + e_real) * v_n;
+    println!(
+        "pair: V_x' = {:.6} (expect {expect:.6} with mu_p = {m_p}), e' = {e_real:.4}",
+        v[0]
+    );
+    assert!((v[0] - expect).abs() < 1e-2 * expect.abs());
+    assert!((s.particles.v[1][0] + v[0]).abs() < 1e-12);
+}
+
 /// No damping (e = 1), no friction: 20 particles in a box, no gravity, 1e5 velocity-Verlet steps
 /// of t_c/50. Verlet is symplectic for the conservative spring: the energy error stays bounded
 /// (O((dt/t_c)^2) = 4e-4 at worst during a contact, with contacts a small part of the time),

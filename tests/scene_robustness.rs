@@ -90,6 +90,7 @@ const CASES: &[(&str, &str, &str, &str)] = &[
     ("e_n = 0.97", "e_n = 1.5", "particles.e_n", "1.5"),
     ("beta_0 = 0.33", "beta_0 = 0.0", "particles.beta_0", "0"),
     ("friction = 0.1", "friction = nan", "particles.friction", "NaN"),
+    ("friction = 0.1", "friction = 0.1\nwall_friction = -0.2", "particles.wall_friction", "-0.2"),
     ("k_n = \"10000 N/m\"", "k_n = 0.0", "particles.k_n", "0"),
     ("k_t = \"3212.7 N/m\"", "k_t = 0.0", "particles.k_t", "0"),
     ("k_t = \"3212.7 N/m\"", "k_t = -3.0", "particles.k_t", "-3"),

@@ -32,6 +32,11 @@ pub trait ContactLaw {
     /// Constants of a pair that depend only on its effective mass (damping coefficients); the
     /// force loop reuses them while consecutive contacts share m_eff (always, for one size).
     type Pair: Copy;
+    /// The law of particle-wall contacts (its own friction, say); its `pair` must equal this
+    /// law's, since the force loop shares one memo of pair constants.
+    fn wall_law(&self) -> Self
+    where
+        Self: Sized;
     fn pair(&self, m_eff: f64) -> Self::Pair;
     /// The force with the pair constants `pair(c.m_eff)`.
     fn force_pair(&self, c: &ContactInput, pair: &Self::Pair, xi: &mut V3) -> (f64, V3);

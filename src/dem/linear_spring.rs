@@ -34,6 +34,8 @@ pub struct LinearSpringDashpot {
     pub beta_0: f64,
     /// Coulomb friction coefficient mu_f.
     pub friction: f64,
+    /// Coulomb friction of particle-wall contacts (`friction` unless set).
+    pub wall_friction: f64,
     /// Clip attractive normal forces to zero.
     pub clip: bool,
     /// Cached gamma(e_n), gamma(beta_0).
@@ -55,6 +57,7 @@ impl LinearSpringDashpot {
             e_n,
             beta_0,
             friction,
+            wall_friction: friction,
             clip: true,
             gamma_n: damping_ratio(e_n),
             gamma_t: damping_ratio(beta_0),
@@ -62,6 +65,12 @@ impl LinearSpringDashpot {
     }
 
     /// Normal damping eta_n \[kg/s\] for effective mass `m_eff`.
+    /// The same law with particle-wall friction `mu`.
+    pub fn with_wall_friction(mut self, mu: f64) -> Self {
+        self.wall_friction = mu;
+        self
+    }
+
     pub fn eta_n(&self, m_eff: f64) -> f64 {
         2.0 * self.gamma_n * (m_eff * self.k_n).sqrt()
     }
@@ -82,6 +91,12 @@ impl LinearSpringDashpot {
 impl ContactLaw for LinearSpringDashpot {
     /// (eta_n, eta_t) \[kg/s\].
     type Pair = [f64; 2];
+    fn wall_law(&self) -> Self {
+        LinearSpringDashpot {
+            friction: self.wall_friction,
+            ..self.clone()
+        }
+    }
     #[inline(always)]
     fn pair(&self, m_eff: f64) -> [f64; 2] {
         [

@@ -323,13 +323,10 @@ impl DemParams {
             .map(|p| p[0])
             .fold(sp.diameter, f64::min);
         DemParams {
-            contact: ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
-                sp.k_n,
-                sp.k_t(),
-                sp.e_n,
-                sp.beta_0,
-                sp.friction,
-            )),
+            contact: ContactModel::LinearSpringDashpot(
+                LinearSpringDashpot::new(sp.k_n, sp.k_t(), sp.e_n, sp.beta_0, sp.friction)
+                    .with_wall_friction(sp.wall_friction.unwrap_or(sp.friction)),
+            ),
             drag: DragModel::from_scene(sp.drag),
             integrator: sp.integrator,
             dt: scene.time.dt_dem(),
@@ -585,7 +582,10 @@ impl DemSolver {
     /// Forces, then the integrator's update of each particle in the same pass.
     fn forces_then(&mut self, after: After) -> Result<Option<usize>, DemError> {
         let ContactModel::LinearSpringDashpot(law) = self.params.contact.clone();
-        crate::stages::time(Stage::ForcePass, || self.forces_then_with(&law, after))
+        let wall_law = law.wall_law();
+        crate::stages::time(Stage::ForcePass, || {
+            self.forces_then_with(&law, &wall_law, after)
+        })
     }
 
     /// The force pass, chunk by chunk (see [`super::neighbour`]): the even chunks in parallel,
@@ -601,6 +601,7 @@ impl DemSolver {
     fn forces_then_with<L: ContactLaw + Sync>(
         &mut self,
         law: &L,
+        wall_law: &L,
         after: After,
     ) -> Result<Option<usize>, DemError> {
         let n = self.particles.len();
@@ -668,7 +669,17 @@ impl DemSolver {
             let fin = &fin;
             let done = run_jobs(jobs, |mut job| {
                 let c = job.c;
-                let mut out = contact_chunk(law, p, params, start, js, keys, &cs, &mut job, colour);
+                let mut out = contact_chunk(
+                    [law, wall_law],
+                    p,
+                    params,
+                    start,
+                    js,
+                    keys,
+                    &cs,
+                    &mut job,
+                    colour,
+                );
                 // The chunks this job completes (module notes).
                 let end = match (colour, c) {
                     (0, 0) => cs[1] - cs[0],
@@ -1171,7 +1182,7 @@ impl DemSolver {
 /// particles. `job.t` collects sum n x F_t; [`Finish`] scales it by the radius.
 #[allow(clippy::too_many_arguments)]
 fn contact_chunk<L: ContactLaw>(
-    law: &L,
+    [law, wall_law]: [&L; 2],
     p: &Particles,
     params: &DemParams,
     start: &[u32],
@@ -1309,11 +1320,12 @@ fn contact_chunk<L: ContactLaw>(
                     m_eff: memo.1,
                     dt,
                 };
-                let (f_n, f_t) = law.force_pair(&ci, &memo.2, &mut xi[k - ebase]);
+                let jj = js[k];
+                let l = if jj < WALL_KEY0 { law } else { wall_law };
+                let (f_n, f_t) = l.force_pair(&ci, &memo.2, &mut xi[k - ebase]);
                 let (fc, cc) = (axpy(f_t, -f_n, nrm), cross(nrm, f_t));
                 fs = add(fs, fc);
                 ts = add(ts, cc);
-                let jj = js[k];
                 if jj < WALL_KEY0 {
                     let j = jj as usize - p0;
                     f[j] = sub(f[j], fc);
