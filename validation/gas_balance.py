@@ -20,7 +20,9 @@ emulsion. Usage:
 
     python3 validation/gas_balance.py OUT.csv RUN_DIR...
 
-Needs numpy. Only reads the runs; writes OUT.csv and prints a summary per run.
+Needs numpy. Only reads the runs; writes OUT.csv and prints a summary per run. Rows of runs already
+in OUT.csv and not named now are kept (so it can be run once per campaign folder); a named run's
+rows are replaced.
 """
 
 import csv
@@ -133,6 +135,12 @@ def main():
                     f"({r['injected_at_300K_m2']:.4f} at 300 K), Davidson 2 u_mf d_b {r['davidson_throughflow_m2_per_s']:.3f} "
                     f"vs injection {r['injection_rate_m2_per_s']:.3f} m2/s"
                 )
+    named = {r["run"] for r in rows}
+    if out.exists():
+        with out.open(newline="") as fh:
+            kept = [r for r in csv.DictReader(fh) if r["run"] not in named]
+        rows = kept + rows
+    rows.sort(key=lambda r: (r["run"], float(r["t_s"])))
     with out.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0].keys()))
         w.writeheader()

@@ -21,3 +21,12 @@ name=$(basename "$CAMP"); dst=campaign.json
 [ "$name" = campaign ] || dst="campaign-$name.json"
 [ -f "$CAMP/campaign.json" ] && cp "$CAMP/campaign.json" "validation/runs/$dst"
 ./target/release/hotbed validate validation/runs --out validation
+# Where the injected gas goes (validation/gas_balance.csv), from the gas VTK frames that stay in
+# the campaign folder; needs numpy (the .venv that .ci/run makes has it).
+py=.venv/bin/python
+runs=()
+for d in "$CAMP"/scene_b_*; do ls "$d"/vtk/gas_*.vtk >/dev/null 2>&1 && runs+=("$d"); done
+if [ ${#runs[@]} -gt 0 ] && [ -x "$py" ] && "$py" -c 'import numpy' 2>/dev/null; then
+  "$py" validation/gas_balance.py validation/gas_balance.csv "${runs[@]}" > /dev/null
+  echo "wrote validation/gas_balance.csv"
+fi
