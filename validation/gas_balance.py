@@ -91,8 +91,10 @@ def main():
     rows = []
     for run in map(Path, sys.argv[2:]):
         frames = sorted((run / "vtk").glob("gas_*.vtk"))
-        if not frames:
-            sys.exit(f"{run}: no vtk/gas_*.vtk frames")
+        if not frames or not (run / "summary.json").exists():
+            # A run still in progress has no summary yet: left for the next update.
+            print(f"{run}: skipped (no vtk/gas_*.vtk frames or no summary.json yet)")
+            continue
         t_inj, u_inj, u_mf = scene_figures(run)
         h0 = None
         for f in frames:
@@ -135,6 +137,8 @@ def main():
                     f"({r['injected_at_300K_m2']:.4f} at 300 K), Davidson 2 u_mf d_b {r['davidson_throughflow_m2_per_s']:.3f} "
                     f"vs injection {r['injection_rate_m2_per_s']:.3f} m2/s"
                 )
+    if not rows:
+        sys.exit("no run with frames and a summary")
     named = {r["run"] for r in rows}
     if out.exists():
         with out.open(newline="") as fh:
