@@ -372,6 +372,12 @@ impl Particles {
             2.0 / 7.0 * self.k_n * (pi2 + self.beta_0.ln().powi(2)) / (pi2 + self.e_n.ln().powi(2))
         })
     }
+
+    /// Friction of particle-wall contacts when the particles' friction is `friction` (the
+    /// scene's, or the DEM FMU's `friction` parameter): `wall_friction` if set, else `friction`.
+    pub fn wall_friction_for(&self, friction: f64) -> f64 {
+        self.wall_friction.unwrap_or(friction)
+    }
 }
 
 /// Initial particle arrangement.

@@ -39,7 +39,7 @@ INJECTION_END = 0.18  # s
 BUBBLE_EPS = 0.75  # the seed's threshold
 
 
-def read_gas_vtk(path):
+def read_gas_vtk(path, wanted=("eps",)):
     text = path.read_text().split("\n")
     t = float(re.search(r"t = ([0-9.eE+-]+)", text[1]).group(1))
     dims = spacing = None
@@ -54,14 +54,16 @@ def read_gas_vtk(path):
         elif line.startswith("SCALARS"):
             name = line.split()[1]
             n = dims[0] * dims[1] * dims[2]
-            vals = np.array([float(v) for v in text[i + 2 : i + 2 + n]])
-            fields[name] = vals.reshape(dims[2], dims[1], dims[0])  # [k][j][i]
+            if name in wanted:
+                vals = np.array([float(v) for v in text[i + 2 : i + 2 + n]])
+                fields[name] = vals.reshape(dims[2], dims[1], dims[0])  # [k][j][i]
             i += 1 + n
         i += 1
     return t, dims, spacing, fields
 
 
 def bed_height(eps, dz):
+    # The same definition as the Rust `prepare::bed_height` (the preparation's bed height).
     layer = (1.0 - eps).mean(axis=(1, 2))
     total = layer.sum()
     acc = 0.0
@@ -73,7 +75,7 @@ def bed_height(eps, dz):
 
 
 def scene_figures(run):
-    """(T_inj [K], u_inj [m/s], u_mf [m/s], lx [m]) from the run's summary.json and name."""
+    """(T_inj [K], u_inj [m/s], u_mf [m/s]) from the run's name and summary.json."""
     m = re.search(r"_d(\d+)_t(\d+)_f([0-9.]+)", run.name)
     t_inj = float(m.group(2))
     flux = float(m.group(3))
@@ -130,7 +132,7 @@ def main():
         mine = [r for r in rows if r["run"] == run.name]
         print(f"{run.name}: u_inj {u_inj:.2f} m/s, u_mf {u_mf:.3f} m/s, h(0) {h0:.4f} m")
         for r in mine:
-            if r["t_s"] in (0.1, 0.2, 0.3, 0.4) or abs(r["t_s"] - 0.1) < 1e-3 or abs(r["t_s"] - 0.2) < 1e-3:
+            if any(abs(r["t_s"] - t) < 1e-3 for t in (0.1, 0.2, 0.3, 0.4)):
                 print(
                     f"  t {r['t_s']:.3f}: bubble {r['bubble_area_m2']:.4f} m2, bed gain {r['bed_gain_m2']:.4f} m2, "
                     f"emulsion eps {r['emulsion_porosity']:.3f}, injected {r['injected_m2']:.4f} m2 "

@@ -64,13 +64,13 @@ impl LinearSpringDashpot {
         }
     }
 
-    /// Normal damping eta_n \[kg/s\] for effective mass `m_eff`.
     /// The same law with particle-wall friction `mu`.
     pub fn with_wall_friction(mut self, mu: f64) -> Self {
         self.wall_friction = mu;
         self
     }
 
+    /// Normal damping eta_n \[kg/s\] for effective mass `m_eff`.
     pub fn eta_n(&self, m_eff: f64) -> f64 {
         2.0 * self.gamma_n * (m_eff * self.k_n).sqrt()
     }

@@ -325,7 +325,7 @@ impl DemParams {
         DemParams {
             contact: ContactModel::LinearSpringDashpot(
                 LinearSpringDashpot::new(sp.k_n, sp.k_t(), sp.e_n, sp.beta_0, sp.friction)
-                    .with_wall_friction(sp.wall_friction.unwrap_or(sp.friction)),
+                    .with_wall_friction(sp.wall_friction_for(sp.friction)),
             ),
             drag: DragModel::from_scene(sp.drag),
             integrator: sp.integrator,

@@ -377,11 +377,9 @@ impl Unit for DemUnit {
         c.inputs.k_f = k_f;
         c.inputs.cp = cp;
         let mut params = c.solver.params.clone();
-        // Wall friction follows `friction` unless the scene sets its own.
-        let wall_friction = self.scene.particles.wall_friction.unwrap_or(friction);
         params.contact = ContactModel::LinearSpringDashpot(
             LinearSpringDashpot::new(k_n, k_t, e_n, beta_0, friction)
-                .with_wall_friction(wall_friction),
+                .with_wall_friction(self.scene.particles.wall_friction_for(friction)),
         );
         params.cp = cp_p;
         let kernel = c.solver.kernel.clone();
