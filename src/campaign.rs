@@ -202,7 +202,12 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
                 rate_wall += wall;
                 done_work += w;
             }
-            Err(e @ RunError::Interrupted { .. }) => {
+            // A signal while the bed was settled or fluidised stops the campaign as well (the
+            // stage keeps its checkpoint).
+            Err(e)
+                if matches!(e, RunError::Interrupted { .. })
+                    || crate::interrupt::requested().is_some() =>
+            {
                 states[k].state = "stopped".into();
                 states[k].message = Some(e.to_string());
                 stop = Some(e);

@@ -281,8 +281,24 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
         }
         _ => return Ok(Vec::new()),
     }
-    let settled = cached_or_build(&format!("{}.dat", bed_key(scene)), || {
-        let bed = crate::dem::bed::build_bed(scene, None).map_err(|e| unit(e.to_string()))?;
+    // Settling and fluidising a large bed take long: both are checkpointed beside the bed
+    // cache, and a signal stops them with a checkpoint (the same command goes on from there).
+    let _poll = crate::interrupt::PollGuard::new();
+    let interval = scene.output.checkpoint_interval;
+    let stage = |file: String| crate::dem::bed::StageCheckpoints {
+        path: bed_cache_dir().join(file),
+        interval: if interval > 0.0 {
+            interval
+        } else {
+            f64::INFINITY
+        },
+        stop_after: None,
+    };
+    let bed_key = bed_key(scene);
+    let settled = cached_or_build(&format!("{bed_key}.dat"), || {
+        let ck = stage(format!("{bed_key}.settling"));
+        let bed = crate::dem::bed::build_bed_resumable(scene, None, Some(&ck))
+            .map_err(|e| unit(e.to_string()))?;
         Ok((bed, None))
     })?;
     let Some(p) = scene.preparation.as_ref().filter(|p| p.fluidize) else {
@@ -297,7 +313,9 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
             "hotbed: preparing `{}`: fluidising the settled bed at the background flow (nozzles closed)",
             scene.name
         );
-        let (bed, report) = crate::prepare::prepare(scene, p, &settled_bed).map_err(unit)?;
+        let ck = stage(format!("{key}.preparing"));
+        let (bed, report) =
+            crate::prepare::prepare_resumable(scene, p, &settled_bed, Some(&ck)).map_err(unit)?;
         eprintln!(
             "hotbed: prepared in {:.3} s of bed time ({:.0} s wall): bed height {:.4} m, pressure drop {:.0} Pa (weight {:.0} Pa)",
             report.time_s, report.wall_seconds, report.bed_height_m, report.pressure_drop_pa, report.weight_pa

@@ -1,19 +1,21 @@
 //! SIGINT / SIGTERM: a run in its stepping loop stops at the next macro step, writes a final
-//! checkpoint and its outputs and exits non-zero; anywhere else (exporting, settling a bed) the
-//! temporary folders this process made are removed and the process exits at once.
+//! checkpoint and its outputs and exits non-zero; a bed being settled or fluidised stops at its
+//! next step with a checkpoint beside the bed cache; anywhere else (exporting) the temporary
+//! folders this process made are removed and the process exits at once.
 //!
 //! [`install`] is called by the CLI only: a library user keeps their own signal handling.
 //! Temporary folders are [`TempDir`]s: unpredictable names (the `tempfile` crate), removed on
 //! drop (every error path) and by the signal watcher.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// The signal received (0: none).
 static SIGNAL: AtomicI32 = AtomicI32::new(0);
-/// Whether a stepping loop polls [`requested`] (then a signal stops it at the next step).
-static POLLED: AtomicBool = AtomicBool::new(false);
+/// How many stepping loops poll [`requested`] (then a signal stops them at the next step):
+/// a count, since a run's loop may hold a guard while a bed is prepared inside it.
+static POLLED: AtomicUsize = AtomicUsize::new(0);
 /// Temporary folders to remove if the process is stopped by a signal.
 static TEMP_DIRS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
@@ -26,10 +28,10 @@ pub fn install() -> std::io::Result<()> {
         .spawn(move || {
             for sig in signals.forever() {
                 let first = SIGNAL.swap(sig, Ordering::SeqCst) == 0;
-                if first && POLLED.load(Ordering::SeqCst) {
+                if first && POLLED.load(Ordering::SeqCst) > 0 {
                     eprintln!(
-                        "hotbed: {} received: stopping after this macro step (a final checkpoint \
-                         and the outputs are written; send it again to stop at once)",
+                        "hotbed: {} received: stopping after this step (a final checkpoint is \
+                         written, and a run's outputs; send it again to stop at once)",
                         name(sig)
                     );
                     continue;
@@ -64,7 +66,7 @@ pub struct PollGuard(());
 
 impl PollGuard {
     pub fn new() -> PollGuard {
-        POLLED.store(true, Ordering::SeqCst);
+        POLLED.fetch_add(1, Ordering::SeqCst);
         PollGuard(())
     }
 }
@@ -77,7 +79,7 @@ impl Default for PollGuard {
 
 impl Drop for PollGuard {
     fn drop(&mut self) {
-        POLLED.store(false, Ordering::SeqCst);
+        POLLED.fetch_sub(1, Ordering::SeqCst);
     }
 }
 

@@ -161,11 +161,27 @@ pub fn bed_height(grid: &Grid, porosity: &[f64]) -> (f64, f64) {
     (nz as f64 * dz, 1.0 - total / nz as f64)
 }
 
+/// Unit name of the samples in a preparation checkpoint (beside `gas` and `dem`).
+const SAMPLES: &str = "samples";
+
 /// Fluidise `settled` for `scene` (see the module notes).
 pub fn prepare(
     scene: &Scene,
     p: &Preparation,
     settled: &Particles,
+) -> Result<(Particles, PrepReport), String> {
+    prepare_resumable(scene, p, settled, None)
+}
+
+/// [`prepare`], checkpointed into the folder `ck.path` (the layout of [`crate::checkpoint`],
+/// with the samples so far as a third unit): a checkpoint there of this preparation is resumed,
+/// bit for bit. A signal (or `ck.stop_after` macro steps) stops it with an error after writing
+/// the checkpoint; the folder is removed when the bed is steady.
+pub fn prepare_resumable(
+    scene: &Scene,
+    p: &Preparation,
+    settled: &Particles,
+    ck: Option<&crate::dem::bed::StageCheckpoints>,
 ) -> Result<(Particles, PrepReport), String> {
     let wall = std::time::Instant::now();
     let ps = preparation_scene(scene, p);
@@ -209,39 +225,102 @@ pub fn prepare(
     let mut eps = vec![0.0; eps_vrs.len()];
     let mut last_print = std::time::Instant::now();
     let mut steady = None;
-    for n in 0..n_max {
-        if crate::interrupt::requested().is_some() {
-            return Err("preparation stopped by a signal".into());
+    let names = ["gas", "dem", SAMPLES];
+    // Resume: the newest checkpoint that passes every check (a damaged one is named and the
+    // one before it tried); none: from the settled bed.
+    let mut n0 = 0;
+    let mut wall0 = 0.0;
+    if let Some(c) = ck {
+        let (found, refused) = crate::checkpoint::newest_valid(&c.path, &ps, h, &names);
+        for r in &refused {
+            eprintln!("hotbed: preparation checkpoint refused: {r}");
         }
+        if let Some(l) = found {
+            for (u, (name, bytes)) in sys.units.iter_mut().zip(&l.units) {
+                u.deserialize(bytes).map_err(|e| {
+                    format!("{}: {e}", l.dir.join(format!("{name}.state")).display())
+                })?;
+            }
+            crate::checkpoint::restore_links(&mut sys.links, &l.master.links)
+                .map_err(|e| format!("{}: {e}", l.dir.join("master.state").display()))?;
+            samples = bincode::deserialize(&l.units[2].1)
+                .map_err(|e| format!("{}: {e}", l.dir.join("samples.state").display()))?;
+            n0 = l.master.step as usize;
+            wall0 = l.master.wall_seconds;
+            eprintln!(
+                "hotbed: preparation of `{}` resumed from {} (t = {} s)",
+                scene.name,
+                l.dir.display(),
+                l.master.time
+            );
+        }
+    }
+    let mut last_ck = std::time::Instant::now();
+    for n in n0..n_max {
         scheme
             .advance(&mut sys, n as f64 * h, h)
             .map_err(|e| format!("preparation at t = {} s: {e}", n as f64 * h))?;
-        if (n + 1) % every != 0 {
-            continue;
-        }
-        let t = (n + 1) as f64 * h;
-        let mut dp = [0.0];
-        sys.units[0].get_real(&dp_vr, &mut dp).map_err(e)?;
-        sys.units[1].get_real(&eps_vrs, &mut eps).map_err(e)?;
-        let (height, _) = bed_height(&grid, &eps);
-        samples.push([t, dp[0], height]);
-        if last_print.elapsed().as_secs_f64() > 30.0 {
-            last_print = std::time::Instant::now();
-            eprintln!(
-                "hotbed: preparing {}: t = {t:.3} s, pressure drop {:.0} Pa, bed height {:.4} m",
-                scene.name, dp[0], height
-            );
-        }
-        if t + 1e-12 >= p.min_time && samples.len() >= in_window {
-            let w = &samples[samples.len() - in_window..];
-            let ok = (1..3).all(|c| {
-                let mean = w.iter().map(|s| s[c]).sum::<f64>() / w.len() as f64;
-                mean > 0.0 && w.iter().all(|s| (s[c] - mean).abs() <= p.tolerance * mean)
-            });
-            if ok {
-                steady = Some(t);
-                break;
+        if (n + 1) % every == 0 {
+            let t = (n + 1) as f64 * h;
+            let mut dp = [0.0];
+            sys.units[0].get_real(&dp_vr, &mut dp).map_err(e)?;
+            sys.units[1].get_real(&eps_vrs, &mut eps).map_err(e)?;
+            let (height, _) = bed_height(&grid, &eps);
+            samples.push([t, dp[0], height]);
+            if last_print.elapsed().as_secs_f64() > 30.0 {
+                last_print = std::time::Instant::now();
+                eprintln!(
+                    "hotbed: preparing {}: t = {t:.3} s, pressure drop {:.0} Pa, bed height {:.4} m",
+                    scene.name, dp[0], height
+                );
             }
+            if t + 1e-12 >= p.min_time && samples.len() >= in_window {
+                let w = &samples[samples.len() - in_window..];
+                let ok = (1..3).all(|c| {
+                    let mean = w.iter().map(|s| s[c]).sum::<f64>() / w.len() as f64;
+                    mean > 0.0 && w.iter().all(|s| (s[c] - mean).abs() <= p.tolerance * mean)
+                });
+                if ok {
+                    steady = Some(t);
+                    break;
+                }
+            }
+        }
+        if let Some(c) = ck {
+            let signal = crate::interrupt::requested();
+            let stop = signal.is_some() || c.stop_after.is_some_and(|k| (n + 1 - n0) as u64 >= k);
+            if stop || last_ck.elapsed().as_secs_f64() >= c.interval {
+                let mut units = Vec::new();
+                for u in sys.units.iter_mut() {
+                    units.push((u.name().to_string(), u.serialize().map_err(e)?));
+                }
+                units.push((
+                    SAMPLES.to_string(),
+                    bincode::serialize(&samples).map_err(|e| e.to_string())?,
+                ));
+                let master = crate::checkpoint::MasterState {
+                    step: (n + 1) as u64,
+                    time: (n + 1) as f64 * h,
+                    links: crate::checkpoint::link_states(&sys.links),
+                    wall_seconds: wall0 + wall.elapsed().as_secs_f64(),
+                    invocations: 1,
+                    ..Default::default()
+                };
+                crate::checkpoint::write(&c.path, &ps, h, &units, &master)
+                    .map_err(|e| format!("preparation checkpoint: {e}"))?;
+                last_ck = std::time::Instant::now();
+            }
+            if stop {
+                return Err(format!(
+                    "preparation of `{}` stopped by {} at t = {} s: its checkpoint is in {}; the same command goes on from there",
+                    scene.name,
+                    signal.map_or("request", crate::interrupt::name),
+                    (n + 1) as f64 * h,
+                    c.path.display()
+                ));
+            }
+        } else if crate::interrupt::requested().is_some() {
+            return Err("preparation stopped by a signal".into());
         }
     }
     let Some(t_steady) = steady else {
@@ -261,10 +340,13 @@ pub fn prepare(
     sys.units[1].get_real(&eps_vrs, &mut eps).map_err(e)?;
     let (height, porosity) = bed_height(&grid, &eps);
     let report = report(&ps, &particles, t_steady, height, porosity, dp, p, samples);
+    if let Some(c) = ck {
+        let _ = std::fs::remove_dir_all(&c.path);
+    }
     Ok((
         particles,
         PrepReport {
-            wall_seconds: wall.elapsed().as_secs_f64(),
+            wall_seconds: wall0 + wall.elapsed().as_secs_f64(),
             ..report
         },
     ))

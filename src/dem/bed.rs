@@ -139,29 +139,186 @@ pub fn settle_with(
     damping: f64,
     steps_per_contact: f64,
 ) -> Result<Particles, DemError> {
-    let mut params = DemParams::from_scene(scene);
-    params.damping = damping;
-    let kernel = Kernel::new(
-        scene.domain.grid(),
-        scene.particles.kernel_width.clamp(0.5, 3.5),
+    settle_resumable(
+        scene,
+        particles,
+        settle_time,
+        damping,
+        steps_per_contact,
+        None,
     )
-    .map_err(DemError::Setup)?;
-    let mut s = DemSolver::with_params(params.clone(), particles, kernel.clone())?;
-    // The fastest step the criterion allows.
-    params.dt = s.contact_time() / steps_per_contact.max(5.0);
-    let particles = std::mem::take(&mut s.particles);
-    let mut s = DemSolver::with_params(params, particles, kernel)?;
+}
+
+/// Checkpoints of a long bed-preparation stage (settling here, fluidising in
+/// [`crate::prepare`]): written every `interval` s of wall time and when a signal stops the
+/// stage, so the same command goes on where it stopped, bit for bit. Removed when the stage
+/// finishes.
+#[derive(Clone, Debug)]
+pub struct StageCheckpoints {
+    /// The checkpoint: a file for settling, a folder for fluidising.
+    pub path: std::path::PathBuf,
+    /// Wall seconds between checkpoints.
+    pub interval: f64,
+    /// Stop, with a checkpoint, after this many steps in this call, as a signal would (for the
+    /// tests, and to slice a long stage).
+    pub stop_after: Option<u64>,
+}
+
+/// A settling checkpoint: the solver after `step` steps of the settling whose `key` it holds.
+#[derive(serde::Deserialize)]
+struct SettleCheckpoint {
+    format: u32,
+    key: String,
+    step: u64,
+    solver: DemSolver,
+}
+
+/// [`SettleCheckpoint`] borrowed, for writing (the same bytes).
+#[derive(serde::Serialize)]
+struct SettleCheckpointRef<'a> {
+    format: u32,
+    key: &'a str,
+    step: u64,
+    solver: &'a DemSolver,
+}
+
+/// What a settling checkpoint must agree with, beyond the bed key in its file name.
+fn settle_key(p: &Particles, settle_time: f64, damping: f64, steps_per_contact: f64) -> String {
+    format!(
+        "settle 1|{}|{settle_time:e}|{damping:e}|{steps_per_contact:e}|{:016x}",
+        p.len(),
+        fmi2_shell::hash::fnv1a64(&bincode::serialize(&p.x).unwrap_or_default())
+    )
+}
+
+fn load_settle(path: &Path, key: &str) -> Option<SettleCheckpoint> {
+    let bytes = std::fs::read(path).ok()?;
+    let sum = path.with_extension("settling.fnv64");
+    let want = std::fs::read_to_string(&sum).ok()?;
+    if want.trim() != format!("{:016x}", fmi2_shell::hash::fnv1a64(&bytes)) {
+        eprintln!(
+            "hotbed: {}: content hash does not match {}: settling from the start",
+            path.display(),
+            sum.display()
+        );
+        return None;
+    }
+    let c: SettleCheckpoint = bincode::deserialize(&bytes).ok()?;
+    if c.format != 1 || c.key != key {
+        eprintln!(
+            "hotbed: {}: written for another settling: settling from the start",
+            path.display()
+        );
+        return None;
+    }
+    Some(c)
+}
+
+fn save_settle(path: &Path, c: &SettleCheckpointRef) -> Result<(), DemError> {
+    let err = |f: &Path, e: std::io::Error| DemError::File {
+        file: f.display().to_string(),
+        why: e.to_string(),
+    };
+    let bytes = bincode::serialize(c).map_err(|e| DemError::File {
+        file: path.display().to_string(),
+        why: e.to_string(),
+    })?;
+    if let Some(d) = path.parent() {
+        std::fs::create_dir_all(d).map_err(|e| err(d, e))?;
+    }
+    // The sidecar first, then the state, each written then renamed: a reader sees a pair that
+    // matches or a hash mismatch (then it starts over), never half a state.
+    let pid = std::process::id();
+    let sum = path.with_extension("settling.fnv64");
+    let sum_tmp = path.with_extension(format!("settling.fnv64.{pid}.tmp"));
+    let tmp = path.with_extension(format!("settling.{pid}.tmp"));
+    std::fs::write(&tmp, &bytes).map_err(|e| err(&tmp, e))?;
+    std::fs::write(
+        &sum_tmp,
+        format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&bytes)),
+    )
+    .map_err(|e| err(&sum_tmp, e))?;
+    std::fs::rename(&sum_tmp, &sum).map_err(|e| err(&sum, e))?;
+    std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+}
+
+/// [`settle_with`], checkpointed to `ck` (see [`StageCheckpoints`]): a checkpoint there that
+/// matches this settling is resumed. A signal (or `stop_after`) stops it with a
+/// [`DemError::Stopped`] after writing the checkpoint.
+pub fn settle_resumable(
+    scene: &Scene,
+    particles: Particles,
+    settle_time: f64,
+    damping: f64,
+    steps_per_contact: f64,
+    ck: Option<&StageCheckpoints>,
+) -> Result<Particles, DemError> {
+    let key = settle_key(&particles, settle_time, damping, steps_per_contact);
+    let resumed = ck.and_then(|c| load_settle(&c.path, &key));
+    let (mut s, k0) = match resumed {
+        Some(c) => {
+            if let Some(ck) = ck {
+                eprintln!(
+                    "hotbed: settling resumed from {} (step {})",
+                    ck.path.display(),
+                    c.step
+                );
+            }
+            (c.solver, c.step as usize)
+        }
+        None => {
+            let mut params = DemParams::from_scene(scene);
+            params.damping = damping;
+            let kernel = Kernel::new(
+                scene.domain.grid(),
+                scene.particles.kernel_width.clamp(0.5, 3.5),
+            )
+            .map_err(DemError::Setup)?;
+            let mut s = DemSolver::with_params(params.clone(), particles, kernel.clone())?;
+            // The fastest step the criterion allows.
+            params.dt = s.contact_time() / steps_per_contact.max(5.0);
+            let particles = std::mem::take(&mut s.particles);
+            (DemSolver::with_params(params, particles, kernel)?, 0)
+        }
+    };
     let n = s.len().max(1) as f64;
     let m = s.particles.mass.iter().sum::<f64>() / n;
     let d = s.particles.diameter.iter().sum::<f64>() / n;
     let g = scene.gas.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
     let ke_small = 1e-4 * m * g * d * n;
     let steps = (settle_time / s.params.dt).ceil() as usize;
-    for k in 0..steps {
+    let mut last_ck = std::time::Instant::now();
+    for k in k0..steps {
         s.step()?;
         if k % 200 == 199 && (k as f64) > 0.25 * steps as f64 && s.kinetic_energy() < ke_small {
             break;
         }
+        let Some(c) = ck else { continue };
+        let signal = crate::interrupt::requested();
+        let stop = signal.is_some() || c.stop_after.is_some_and(|n| (k + 1 - k0) as u64 >= n);
+        if stop || last_ck.elapsed().as_secs_f64() >= c.interval {
+            let state = SettleCheckpointRef {
+                format: 1,
+                key: &key,
+                step: (k + 1) as u64,
+                solver: &s,
+            };
+            save_settle(&c.path, &state)?;
+            last_ck = std::time::Instant::now();
+        }
+        if stop {
+            return Err(DemError::Stopped(format!(
+                "settling stopped by {} at step {} of {steps} (t = {:.4} s): its checkpoint is {}; the same command goes on from there",
+                signal.map_or("request", crate::interrupt::name),
+                k + 1,
+                s.time,
+                c.path.display()
+            )));
+        }
+    }
+    if let Some(c) = ck {
+        let _ = std::fs::remove_file(&c.path);
+        let _ = std::fs::remove_file(c.path.with_extension("settling.fnv64"));
     }
     let mut p = s.particles;
     for i in 0..p.len() {
@@ -183,6 +340,15 @@ pub fn in_id_order(mut p: Particles) -> Particles {
 
 /// Build the scene's bed. `scene_dir` resolves a relative `Bed::File` path.
 pub fn build_bed(scene: &Scene, scene_dir: Option<&Path>) -> Result<Particles, DemError> {
+    build_bed_resumable(scene, scene_dir, None)
+}
+
+/// [`build_bed`] with a `Fill` bed's settling checkpointed to `ck` (see [`settle_resumable`]).
+pub fn build_bed_resumable(
+    scene: &Scene,
+    scene_dir: Option<&Path>,
+    ck: Option<&StageCheckpoints>,
+) -> Result<Particles, DemError> {
     let sp = &scene.particles;
     let mut p = match &sp.bed {
         Bed::Fill {
@@ -193,7 +359,7 @@ pub fn build_bed(scene: &Scene, scene_dir: Option<&Path>) -> Result<Particles, D
             let area = scene.domain.lx * scene.domain.ly;
             let n = ((1.0 - FILL_POROSITY) * area * height / mean_volume(scene)).round() as usize;
             let lattice = jittered_lattice(scene, n.max(1), *seed)?;
-            settle(scene, lattice, *settle_time, 10.0)?
+            settle_resumable(scene, lattice, *settle_time, 10.0, 10.0, ck)?
         }
         Bed::CubicLattice {
             count,

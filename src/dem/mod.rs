@@ -61,4 +61,7 @@ pub enum DemError {
     /// A bed file could not be read or written.
     #[error("DEM bed file {file}: {why}")]
     File { file: String, why: String },
+    /// A long stage stopped on request (a signal), after writing its checkpoint.
+    #[error("{0}")]
+    Stopped(String),
 }

@@ -1,0 +1,127 @@
+//! A bed preparation stopped part-way goes on where it stopped: the settling of a `Fill` bed
+//! and the fluidising at the background flow (seed Section 5's incipiently fluidised start),
+//! each stopped after some steps with a checkpoint and resumed, give the bed of an
+//! uninterrupted preparation bit for bit. A damaged checkpoint is not used.
+
+use hotbed::dem::bed::{build_bed, build_bed_resumable, StageCheckpoints};
+use hotbed::dem::particles::Particles;
+use hotbed::prepare::{prepare, prepare_resumable, Preparation};
+use hotbed::scene::Scene;
+use std::path::PathBuf;
+
+fn tiny() -> Scene {
+    Scene::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"))
+        .unwrap()
+}
+
+/// Every state the bed carries, compared bit for bit.
+fn same_bed(a: &Particles, b: &Particles) {
+    assert_eq!(a.len(), b.len());
+    assert_eq!(a.id, b.id);
+    let bits = |p: &Particles| -> Vec<u64> {
+        p.x.iter()
+            .chain(&p.v)
+            .chain(&p.w)
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect()
+    };
+    assert!(
+        bits(a) == bits(b),
+        "the resumed bed differs from the uninterrupted one"
+    );
+}
+
+fn stage(path: PathBuf, stop_after: Option<u64>) -> StageCheckpoints {
+    StageCheckpoints {
+        path,
+        interval: f64::INFINITY,
+        stop_after,
+    }
+}
+
+#[test]
+fn a_stopped_settling_resumes_bit_for_bit() {
+    let scene = tiny();
+    let whole = build_bed(&scene, None).unwrap();
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("bed.settling");
+    // Stopped twice (the second call goes on from the first's step 300), then to the end.
+    for (stop, at) in [(300, 300), (500, 800)] {
+        let e = build_bed_resumable(&scene, None, Some(&stage(file.clone(), Some(stop))))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(&format!("settling stopped by request at step {at} of")),
+            "{e}"
+        );
+        assert!(file.exists(), "no checkpoint after a stop");
+    }
+    let resumed = build_bed_resumable(&scene, None, Some(&stage(file.clone(), None))).unwrap();
+    same_bed(&whole, &resumed);
+    assert!(
+        !file.exists(),
+        "the checkpoint outlives the finished settling"
+    );
+
+    // A damaged checkpoint is refused and the settling starts over (same bed again).
+    build_bed_resumable(&scene, None, Some(&stage(file.clone(), Some(300)))).unwrap_err();
+    let mut bytes = std::fs::read(&file).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x40;
+    std::fs::write(&file, bytes).unwrap();
+    let again = build_bed_resumable(&scene, None, Some(&stage(file.clone(), None))).unwrap();
+    same_bed(&whole, &again);
+}
+
+#[test]
+fn a_stopped_fluidisation_resumes_bit_for_bit() {
+    let scene = tiny();
+    // A short preparation (the tiny bed is steady within a few hundredths of a second).
+    let p = Preparation {
+        min_time: 0.02,
+        window: 0.01,
+        sample: 0.001,
+        tolerance: 0.5,
+        max_time: 0.2,
+        ..Default::default()
+    };
+    let settled = build_bed(&scene, None).unwrap();
+    let (bed, report) = prepare(&scene, &p, &settled).unwrap();
+    assert!(report.time_s >= p.min_time && report.time_s < p.max_time);
+    let steps = (report.time_s / scene.macro_step()).round() as u64;
+    assert!(steps > 300, "too short to stop twice: {steps} steps");
+
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("bed.preparing");
+    // Stopped twice (the second call goes on from the first's checkpoint), then to the end.
+    let (a, b) = (steps / 3, steps / 3 + 7);
+    for (stop, at) in [(a, a), (b, a + b)] {
+        let e = prepare_resumable(&scene, &p, &settled, Some(&stage(dir.clone(), Some(stop))))
+            .unwrap_err();
+        assert!(e.contains("stopped by request"), "{e}");
+        let newest = hotbed::checkpoint::list(&dir)
+            .into_iter()
+            .map(|c| c.0)
+            .max();
+        assert_eq!(
+            newest,
+            Some(at),
+            "checkpoints: {:?}",
+            hotbed::checkpoint::list(&dir)
+        );
+    }
+    let (bed2, report2) =
+        prepare_resumable(&scene, &p, &settled, Some(&stage(dir.clone(), None))).unwrap();
+    same_bed(&bed, &bed2);
+    assert_eq!(report.time_s.to_bits(), report2.time_s.to_bits());
+    assert_eq!(report.samples, report2.samples);
+    assert_eq!(
+        report.pressure_drop_pa.to_bits(),
+        report2.pressure_drop_pa.to_bits()
+    );
+    assert!(
+        !dir.exists(),
+        "the checkpoints outlive the finished preparation"
+    );
+}
