@@ -298,6 +298,9 @@ pub enum DragLaw {
     /// Ergun (eps < 0.8) / Wen-Yu (eps >= 0.8), seed Eq. 4.
     #[default]
     ErgunWenYu,
+    /// Ergun and Wen-Yu blended smoothly across eps = 0.8 (Huilin & Gidaspow 2003): a check
+    /// of the seed's switch, not the seed's model.
+    HuilinGidaspow,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

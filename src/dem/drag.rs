@@ -3,6 +3,9 @@
 //!
 //! The force on particle a is F = beta V_a/(1-eps) (u - v_a) (MODEL.md section 2).
 
+mod huilin_gidaspow;
+
+pub use huilin_gidaspow::{wen_yu_share, HuilinGidaspow, HuilinGidaspowFrozen};
 use serde::{Deserialize, Serialize};
 
 pub trait DragLaw {
@@ -42,6 +45,27 @@ pub fn drag_coefficient(re: f64) -> f64 {
     }
 }
 
+/// C_D Re of a sphere (Schiller-Naumann up to Re 1000, then 0.44): finite as Re -> 0 (Stokes: 24).
+#[inline(always)]
+pub fn cd_re(re: f64) -> f64 {
+    if re < 1000.0 {
+        24.0 * (1.0 + 0.15 * re.powf(0.687))
+    } else {
+        0.44 * re
+    }
+}
+
+/// Ergun's beta/(1-eps) = a + b slip: [a, b].
+pub fn ergun_factors(eps: f64, rho: f64, mu: f64, d: f64) -> [f64; 2] {
+    [150.0 * (1.0 - eps) * mu / (eps * d * d), 1.75 * rho / d]
+}
+
+/// Wen-Yu's beta/(1-eps) = a C_D Re with Re = r slip: [a, r]. (3/4 C_D eps rho slip eps^-2.65 / d
+/// with C_D slip = C_D Re mu/(eps rho d).)
+pub fn wen_yu_factors(eps: f64, rho: f64, mu: f64, d: f64) -> [f64; 2] {
+    [0.75 * mu / (d * d) * eps.powf(-2.65), eps * rho * d / mu]
+}
+
 /// Ergun (eps < 0.8) / Wen-Yu (eps >= 0.8), seed Eq. 4.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ErgunWenYu;
@@ -55,43 +79,24 @@ impl DragLaw for ErgunWenYu {
             150.0 * (1.0 - eps) * mu / (eps * d * d) + 1.75 * rho * slip / d
         } else {
             let re = eps * rho * slip * d / mu;
-            // C_D Re stays finite as Re -> 0 (Stokes: 24): write the product.
-            let cd_re = if re < 1000.0 {
-                24.0 * (1.0 + 0.15 * re.powf(0.687))
-            } else {
-                0.44 * re
-            };
-            // 3/4 C_D eps rho slip eps^-2.65 / d with C_D slip = cd_re mu/(eps rho d).
-            0.75 * cd_re * mu / (d * d) * eps.powf(-2.65)
+            0.75 * cd_re(re) * mu / (d * d) * eps.powf(-2.65)
         }
     }
     type Frozen = ErgunWenYuFrozen;
     fn freeze(&self, eps: f64, rho: f64, mu: f64, d: f64) -> ErgunWenYuFrozen {
         if eps < 0.8 {
-            ErgunWenYuFrozen::Ergun {
-                a: 150.0 * (1.0 - eps) * mu / (eps * d * d),
-                b: 1.75 * rho / d,
-            }
+            let [a, b] = ergun_factors(eps, rho, mu, d);
+            ErgunWenYuFrozen::Ergun { a, b }
         } else {
-            ErgunWenYuFrozen::WenYu {
-                a: 0.75 * mu / (d * d) * eps.powf(-2.65),
-                r: eps * rho * d / mu,
-            }
+            let [a, r] = wen_yu_factors(eps, rho, mu, d);
+            ErgunWenYuFrozen::WenYu { a, r }
         }
     }
     #[inline(always)]
     fn frozen_beta_per_solid(&self, f: &ErgunWenYuFrozen, slip: f64) -> f64 {
         match *f {
             ErgunWenYuFrozen::Ergun { a, b } => a + b * slip,
-            ErgunWenYuFrozen::WenYu { a, r } => {
-                let re = r * slip;
-                let cd_re = if re < 1000.0 {
-                    24.0 * (1.0 + 0.15 * re.powf(0.687))
-                } else {
-                    0.44 * re
-                };
-                a * cd_re
-            }
+            ErgunWenYuFrozen::WenYu { a, r } => a * cd_re(r * slip),
         }
     }
 }
@@ -100,24 +105,28 @@ impl DragLaw for ErgunWenYu {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum DragModel {
     ErgunWenYu(ErgunWenYu),
+    HuilinGidaspow(HuilinGidaspow),
 }
 
 impl DragModel {
     pub fn from_scene(d: crate::scene::DragLaw) -> DragModel {
         match d {
             crate::scene::DragLaw::ErgunWenYu => DragModel::ErgunWenYu(ErgunWenYu),
+            crate::scene::DragLaw::HuilinGidaspow => DragModel::HuilinGidaspow(HuilinGidaspow),
         }
     }
     #[inline]
     pub fn beta_per_solid(&self, eps: f64, rho: f64, mu: f64, slip: f64, d: f64) -> f64 {
         match self {
             DragModel::ErgunWenYu(l) => l.beta_per_solid(eps, rho, mu, slip, d),
+            DragModel::HuilinGidaspow(l) => l.beta_per_solid(eps, rho, mu, slip, d),
         }
     }
     /// The law's slip-independent factors at one particle ([`DragLaw::freeze`]).
     pub fn freeze(&self, eps: f64, rho: f64, mu: f64, d: f64) -> FrozenDrag {
         match self {
             DragModel::ErgunWenYu(l) => FrozenDrag::ErgunWenYu(l.freeze(eps, rho, mu, d)),
+            DragModel::HuilinGidaspow(l) => FrozenDrag::HuilinGidaspow(l.freeze(eps, rho, mu, d)),
         }
     }
     /// beta/(1-eps) \[kg/(m3 s)\] from factors of [`DragModel::freeze`] of this model.
@@ -127,6 +136,11 @@ impl DragModel {
             (DragModel::ErgunWenYu(l), FrozenDrag::ErgunWenYu(f)) => {
                 l.frozen_beta_per_solid(f, slip)
             }
+            (DragModel::HuilinGidaspow(l), FrozenDrag::HuilinGidaspow(f)) => {
+                l.frozen_beta_per_solid(f, slip)
+            }
+            // Factors of another model: never made by the solver (it freezes with its own).
+            _ => f64::NAN,
         }
     }
 }
@@ -135,6 +149,7 @@ impl DragModel {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum FrozenDrag {
     ErgunWenYu(ErgunWenYuFrozen),
+    HuilinGidaspow(HuilinGidaspowFrozen),
 }
 
 #[cfg(test)]
@@ -145,7 +160,15 @@ mod tests {
     /// of Re = 1000 (relative 1e-14: a few roundings of a handful of operations).
     #[test]
     fn frozen_equals_direct() {
-        let m = DragModel::ErgunWenYu(ErgunWenYu);
+        for m in [
+            DragModel::ErgunWenYu(ErgunWenYu),
+            DragModel::HuilinGidaspow(HuilinGidaspow),
+        ] {
+            frozen_equals_direct_for(m);
+        }
+    }
+
+    fn frozen_equals_direct_for(m: DragModel) {
         let (mu, d) = (1.8e-5, 2e-3);
         for eps in [0.2, 0.4, 0.6, 0.79, 0.8, 0.9, 0.99, 1.0] {
             for rho in [0.39, 1.17] {
