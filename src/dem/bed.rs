@@ -288,10 +288,24 @@ pub fn settle_resumable(
     let ke_small = 1e-4 * m * g * d * n;
     let steps = (settle_time / s.params.dt).ceil() as usize;
     let mut last_ck = std::time::Instant::now();
+    let (started, mut last_print) = (std::time::Instant::now(), std::time::Instant::now());
     for k in k0..steps {
         s.step()?;
         if k % 200 == 199 && (k as f64) > 0.25 * steps as f64 && s.kinetic_energy() < ke_small {
             break;
+        }
+        // A long settling (the 1 mm bed: tens of minutes) says where it is.
+        if k % 200 == 199 && last_print.elapsed().as_secs_f64() >= 30.0 {
+            last_print = std::time::Instant::now();
+            let rate = (k + 1 - k0) as f64 / started.elapsed().as_secs_f64();
+            eprintln!(
+                "hotbed: settling {} particles: step {} of at most {steps} (t = {:.4} s), kinetic energy {:.2e} of the threshold, ETA at most {}",
+                s.len(),
+                k + 1,
+                s.time,
+                s.kinetic_energy() / ke_small,
+                crate::run::hms((steps - k - 1) as f64 / rate)
+            );
         }
         let Some(c) = ck else { continue };
         let signal = crate::interrupt::requested();
