@@ -417,7 +417,11 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hotbed: error: {e}");
-            ExitCode::from(exit_code)
+            // Stopped by a signal anywhere (a run, a bed being settled or fluidised): 128 + it.
+            match hotbed::interrupt::requested() {
+                Some(sig) if exit_code == 1 => ExitCode::from(128 + sig as u8),
+                _ => ExitCode::from(exit_code),
+            }
         }
     }
 }

@@ -321,7 +321,8 @@ fn temporary_folders_are_removed_on_an_error_and_on_sigterm() {
         leftovers(&own_tmp, "")
     );
     // SIGTERM while a bed settles (export stages its resources in a temporary folder): the
-    // process exits at once and leaves no temporary folder.
+    // settling stops with a checkpoint beside the cache, exits 143 and leaves no temporary
+    // folder; the same command goes on from the checkpoint (tests/prep_resume.rs: bit for bit).
     let slow = std::fs::read_to_string(
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"),
     )
@@ -353,6 +354,29 @@ fn temporary_folders_are_removed_on_an_error_and_on_sigterm() {
         leftovers(&own_tmp, "")
     );
     assert!(leftovers(&cache, "").iter().all(|n| !n.ends_with(".dat")));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("settling stopped by SIGTERM"), "{err}");
+    assert!(
+        leftovers(&cache, "")
+            .iter()
+            .any(|n| n.ends_with(".settling")),
+        "{:?}",
+        leftovers(&cache, "")
+    );
+    let child = hotbed(d, &["export", "slow.toml", "--out", "fmus"])
+        .env("TMPDIR", &own_tmp)
+        .env("HOTBED_CACHE_DIR", &cache)
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("settling resumed from"), "{err}");
+    assert_eq!(o.status.code(), Some(143), "{err}");
 }
 
 #[test]
