@@ -331,17 +331,21 @@ fn temporary_folders_are_removed_on_an_error_and_on_sigterm() {
     .replace("seed = 3", "seed = 77");
     std::fs::write(d.join("slow.toml"), slow).unwrap();
     let cache = d.join("cache");
-    let child = hotbed(d, &["export", "slow.toml", "--out", "fmus"])
-        .env("TMPDIR", &own_tmp)
-        .env("HOTBED_CACHE_DIR", &cache)
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    let o = child.wait_with_output().unwrap();
+    // `hotbed export` of the slow scene, stopped by SIGTERM after 1.5 s.
+    let export_then_sigterm = || {
+        let child = hotbed(d, &["export", "slow.toml", "--out", "fmus"])
+            .env("TMPDIR", &own_tmp)
+            .env("HOTBED_CACHE_DIR", &cache)
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(1500));
+        Command::new("kill")
+            .args(["-TERM", &child.id().to_string()])
+            .status()
+            .unwrap();
+        child.wait_with_output().unwrap()
+    };
+    let o = export_then_sigterm();
     assert_eq!(
         o.status.code(),
         Some(143),
@@ -363,17 +367,7 @@ fn temporary_folders_are_removed_on_an_error_and_on_sigterm() {
         "{:?}",
         leftovers(&cache, "")
     );
-    let child = hotbed(d, &["export", "slow.toml", "--out", "fmus"])
-        .env("TMPDIR", &own_tmp)
-        .env("HOTBED_CACHE_DIR", &cache)
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    let o = child.wait_with_output().unwrap();
+    let o = export_then_sigterm();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("settling resumed from"), "{err}");
     assert_eq!(o.status.code(), Some(143), "{err}");
