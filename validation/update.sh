@@ -7,7 +7,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 CAMP=${1:-$HOME/.cache/hotbed/campaign}
 for d in "$CAMP"/scene_b_*; do
-  [ -f "$d/series.csv" ] || continue
+  # A run still in its first invocation has no summary.json yet: left out until it stops.
+  [ -f "$d/series.csv" ] && [ -f "$d/summary.json" ] || continue
   n=$(basename "$d"); mkdir -p "validation/runs/$n"
   cp "$d/series.csv" "validation/runs/$n/"
   for f in summary.json porosity_snapshots.png gas_temperature_snapshots.png \
