@@ -77,10 +77,12 @@ pub fn parse_name(name: &str) -> Option<RunName> {
         Some(_) => return None,
         None => (rest, None),
     };
-    let fill_height = match variant.as_deref().and_then(|v| v.strip_prefix('h')) {
-        Some(h) => h.parse().ok()?,
-        None => SCENE_B_FILL,
-    };
+    // `h<number>` is a fill height; any other suffix (`hg`, `friction0.3`) a stated change.
+    let fill_height = variant
+        .as_deref()
+        .and_then(|v| v.strip_prefix('h'))
+        .and_then(|h| h.parse().ok())
+        .unwrap_or(SCENE_B_FILL);
     Some(RunName {
         d_mm: d.parse().ok()?,
         t_inj: t.parse().ok()?,

@@ -200,6 +200,9 @@ fn fill_height_variant_presets() {
     let n = hotbed::validate::parse_name("scene_b_d3_t900_f17.55_friction0.3").unwrap();
     assert_eq!((n.d_mm, n.flux, n.fill_height), (3, 17.55, 0.3));
     assert_eq!(n.variant.as_deref(), Some("friction0.3"));
+    // A suffix that starts with `h` but is no number is a stated change, not a fill height.
+    let n = hotbed::validate::parse_name("scene_b_d3_t900_f17.55_hg").unwrap();
+    assert_eq!((n.fill_height, n.variant.as_deref()), (0.3, Some("hg")));
     let n = hotbed::validate::parse_name("scene_b_d3_t900_f17.55").unwrap();
     assert_eq!(n.variant, None);
     // Out of range: refused with the value named.
