@@ -45,6 +45,16 @@ pub struct Preparation {
     /// Largest relative deviation from the window mean.
     #[serde(default = "tol_default")]
     pub tolerance: f64,
+    /// Fluid step of the preparation \[s\] (default: the run's `dt_fluid`). The preparation's
+    /// macro step is then one fluid step, and its DEM step the t_c/10 limit (never finer than
+    /// the run's): only the steady bed it ends in is kept, and a coarser fluid step maps the
+    /// particles to the grid less often.
+    #[serde(
+        default,
+        deserialize_with = "crate::units::opt::time",
+        skip_serializing_if = "Option::is_none"
+    )]
+    pub dt_fluid: Option<f64>,
 }
 
 fn yes() -> bool {
@@ -75,6 +85,7 @@ impl Default for Preparation {
             window: window_default(),
             sample: sample_default(),
             tolerance: tol_default(),
+            dt_fluid: None,
         }
     }
 }
@@ -110,6 +121,15 @@ pub struct PrepReport {
 pub fn preparation_scene(scene: &Scene, p: &Preparation) -> Scene {
     let mut s = scene.clone();
     s.time.dem_substeps = contact_limited_substeps(scene);
+    if let Some(dt) = p.dt_fluid.filter(|&dt| dt != scene.time.dt_fluid) {
+        // The run's DEM step at the most, t_c/10 where that is coarser.
+        let run_dem = scene.time.dt_dem();
+        s.time.dt_fluid = dt;
+        s.coupling.macro_step = None;
+        let finest = (dt / run_dem).ceil().max(1.0) as usize;
+        s.time.dem_substeps = finest;
+        s.time.dem_substeps = contact_limited_substeps(&s);
+    }
     for n in s.gas.nozzles.iter_mut() {
         n.velocity = n.velocity_after;
         n.temperature = n.temperature_after;

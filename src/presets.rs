@@ -122,6 +122,7 @@ bed = {{ kind = "fill", height = {fill}, seed = 1 }}
 scheme = "gauss_seidel_dem_first"
 [preparation]
 fluidize = true
+dt_fluid = 1e-4
 [output]
 dir = "out/scene_b_d{d_mm}_t{t_inj}{suffix}"
 vtk_interval = 0.05

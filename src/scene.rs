@@ -1101,6 +1101,16 @@ impl Check<'_> {
         self.non_negative("preparation.min_time", p.min_time)?;
         self.positive("preparation.window", p.window)?;
         self.positive("preparation.sample", p.sample)?;
+        if let Some(dt) = p.dt_fluid {
+            self.positive("preparation.dt_fluid", dt)?;
+            if dt > p.sample {
+                self.bad(
+                    "preparation.dt_fluid",
+                    num(dt),
+                    "must not exceed preparation.sample",
+                )?;
+            }
+        }
         self.in_range(
             "preparation.tolerance",
             p.tolerance,

@@ -125,3 +125,40 @@ fn a_stopped_fluidisation_resumes_bit_for_bit() {
         "the checkpoints outlive the finished preparation"
     );
 }
+
+/// `preparation.dt_fluid`: four fluid steps in one, the DEM step still within t_c/10 and no
+/// finer than the run's, and the bed it ends in the same as the run's own step gives: both
+/// meet the steadiness criterion (every sample of the window within `tolerance` of its mean),
+/// so their heights and pressure drops agree within twice that tolerance.
+#[test]
+fn a_coarser_fluid_step_prepares_the_same_bed() {
+    let scene = tiny();
+    let p = Preparation {
+        min_time: 0.05,
+        window: 0.02,
+        sample: 0.001,
+        max_time: 0.5,
+        ..Default::default()
+    };
+    let coarse = Preparation {
+        dt_fluid: Some(4.0 * scene.time.dt_fluid),
+        ..p.clone()
+    };
+    let ps = hotbed::prepare::preparation_scene(&scene, &coarse);
+    let t_c = hotbed::dem::scene_contact_time(&scene);
+    assert_eq!(ps.time.dt_fluid, 4.0 * scene.time.dt_fluid);
+    assert!(ps.time.dt_dem() <= 0.1 * t_c * (1.0 + 1e-12), "{}", ps.time.dt_dem());
+    assert!(ps.time.dt_dem() >= scene.time.dt_dem() * (1.0 - 1e-12));
+    assert_eq!(ps.macro_step(), ps.time.dt_fluid);
+
+    let settled = build_bed(&scene, None).unwrap();
+    let (_, fine) = prepare(&scene, &p, &settled).unwrap();
+    let (_, wide) = prepare(&scene, &coarse, &settled).unwrap();
+    let tol = 2.0 * p.tolerance;
+    for (what, a, b) in [
+        ("bed height", fine.bed_height_m, wide.bed_height_m),
+        ("pressure drop", fine.pressure_drop_pa, wide.pressure_drop_pa),
+    ] {
+        assert!((a / b - 1.0).abs() <= tol, "{what}: {a} against {b}");
+    }
+}
