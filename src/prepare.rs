@@ -255,6 +255,11 @@ pub fn prepare_resumable(
         for r in &refused {
             eprintln!("hotbed: preparation checkpoint refused: {r}");
         }
+        if found.is_none() && !refused.is_empty() {
+            // None usable (another build's units, damage): start over in an empty folder, or
+            // the refused ones, numbered higher, would outrank every new checkpoint.
+            let _ = std::fs::remove_dir_all(&c.path);
+        }
         if let Some(l) = found {
             for (u, (name, bytes)) in sys.units.iter_mut().zip(&l.units) {
                 u.deserialize(bytes).map_err(|e| {

@@ -124,6 +124,19 @@ fn a_stopped_fluidisation_resumes_bit_for_bit() {
         !dir.exists(),
         "the checkpoints outlive the finished preparation"
     );
+
+    // Checkpoints that are all refused (here damaged) are cleared: the preparation starts over,
+    // its new checkpoints are the ones resumed, and the bed is the same again.
+    prepare_resumable(&scene, &p, &settled, Some(&stage(dir.clone(), Some(a)))).unwrap_err();
+    for (_, ck) in hotbed::checkpoint::list(&dir) {
+        std::fs::write(ck.join("master.state"), b"damaged").unwrap();
+    }
+    prepare_resumable(&scene, &p, &settled, Some(&stage(dir.clone(), Some(5)))).unwrap_err();
+    let steps_now: Vec<u64> = hotbed::checkpoint::list(&dir).iter().map(|c| c.0).collect();
+    assert_eq!(steps_now, [5], "checkpoints after starting over");
+    let (bed3, _) =
+        prepare_resumable(&scene, &p, &settled, Some(&stage(dir.clone(), None))).unwrap();
+    same_bed(&bed, &bed3);
 }
 
 /// `preparation.dt_fluid`: four fluid steps in one, the DEM step still within t_c/10 and no
@@ -147,7 +160,11 @@ fn a_coarser_fluid_step_prepares_the_same_bed() {
     let ps = hotbed::prepare::preparation_scene(&scene, &coarse);
     let t_c = hotbed::dem::scene_contact_time(&scene);
     assert_eq!(ps.time.dt_fluid, 4.0 * scene.time.dt_fluid);
-    assert!(ps.time.dt_dem() <= 0.1 * t_c * (1.0 + 1e-12), "{}", ps.time.dt_dem());
+    assert!(
+        ps.time.dt_dem() <= 0.1 * t_c * (1.0 + 1e-12),
+        "{}",
+        ps.time.dt_dem()
+    );
     assert!(ps.time.dt_dem() >= scene.time.dt_dem() * (1.0 - 1e-12));
     assert_eq!(ps.macro_step(), ps.time.dt_fluid);
 
@@ -157,7 +174,11 @@ fn a_coarser_fluid_step_prepares_the_same_bed() {
     let tol = 2.0 * p.tolerance;
     for (what, a, b) in [
         ("bed height", fine.bed_height_m, wide.bed_height_m),
-        ("pressure drop", fine.pressure_drop_pa, wide.pressure_drop_pa),
+        (
+            "pressure drop",
+            fine.pressure_drop_pa,
+            wide.pressure_drop_pa,
+        ),
     ] {
         assert!((a / b - 1.0).abs() <= tol, "{what}: {a} against {b}");
     }
