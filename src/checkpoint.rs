@@ -338,6 +338,28 @@ pub fn newest_valid(
     (None, refused)
 }
 
+/// Every unit's serialized FMU state with its name, for [`write`].
+pub fn unit_states(
+    sys: &mut crate::master::coupling::System,
+) -> Result<Vec<(String, Vec<u8>)>, crate::master::FmuError> {
+    sys.units
+        .iter_mut()
+        .map(|u| u.serialize().map(|b| (u.name().to_string(), b)))
+        .collect()
+}
+
+/// Put a checkpoint read by [`read`] back into `sys`: each unit's state (in unit order; entries
+/// past the units, such as a caller's own extra state, are left to the caller) and the links'
+/// buffers. Errors name the file.
+pub fn restore(sys: &mut crate::master::coupling::System, l: &Loaded) -> Result<(), String> {
+    for (u, (name, bytes)) in sys.units.iter_mut().zip(&l.units) {
+        u.deserialize(bytes)
+            .map_err(|e| format!("{}: {e}", l.dir.join(format!("{name}.state")).display()))?;
+    }
+    restore_links(&mut sys.links, &l.master.links)
+        .map_err(|e| format!("{}: {e}", l.dir.join("master.state").display()))
+}
+
 /// The links' state, for [`MasterState::links`].
 pub fn link_states(c: &crate::master::coupling::Connections) -> Vec<LinkState> {
     c.links

@@ -261,13 +261,7 @@ pub fn prepare_resumable(
             let _ = std::fs::remove_dir_all(&c.path);
         }
         if let Some(l) = found {
-            for (u, (name, bytes)) in sys.units.iter_mut().zip(&l.units) {
-                u.deserialize(bytes).map_err(|e| {
-                    format!("{}: {e}", l.dir.join(format!("{name}.state")).display())
-                })?;
-            }
-            crate::checkpoint::restore_links(&mut sys.links, &l.master.links)
-                .map_err(|e| format!("{}: {e}", l.dir.join("master.state").display()))?;
+            crate::checkpoint::restore(&mut sys, &l)?;
             samples = bincode::deserialize(&l.units[2].1)
                 .map_err(|e| format!("{}: {e}", l.dir.join("samples.state").display()))?;
             n0 = l.master.step as usize;
@@ -312,13 +306,9 @@ pub fn prepare_resumable(
             }
         }
         if let Some(c) = ck {
-            let signal = crate::interrupt::requested();
-            let stop = signal.is_some() || c.stop_after.is_some_and(|k| (n + 1 - n0) as u64 >= k);
-            if stop || last_ck.elapsed().as_secs_f64() >= c.interval {
-                let mut units = Vec::new();
-                for u in sys.units.iter_mut() {
-                    units.push((u.name().to_string(), u.serialize().map_err(e)?));
-                }
+            let (write, stop) = c.poll((n + 1 - n0) as u64, last_ck);
+            if write {
+                let mut units = crate::checkpoint::unit_states(&mut sys).map_err(e)?;
                 units.push((
                     SAMPLES.to_string(),
                     bincode::serialize(&samples).map_err(|e| e.to_string())?,
@@ -335,11 +325,10 @@ pub fn prepare_resumable(
                     .map_err(|e| format!("preparation checkpoint: {e}"))?;
                 last_ck = std::time::Instant::now();
             }
-            if stop {
+            if let Some(by) = stop {
                 return Err(format!(
-                    "preparation of `{}` stopped by {} at t = {} s: its checkpoint is in {}; the same command goes on from there",
+                    "preparation of `{}` stopped by {by} at t = {} s: its checkpoint is in {}; the same command goes on from there",
                     scene.name,
-                    signal.map_or("request", crate::interrupt::name),
                     (n + 1) as f64 * h,
                     c.path.display()
                 ));

@@ -529,15 +529,8 @@ fn resume_units(
     all.sort();
     let mut refused = Vec::new();
     for (_, dir) in all.iter().rev() {
-        let tried = crate::checkpoint::read(dir, scene, h, &names).and_then(|l| {
-            for (u, (name, bytes)) in sys.units.iter_mut().zip(&l.units) {
-                u.deserialize(bytes)
-                    .map_err(|e| format!("{}: {e}", dir.join(format!("{name}.state")).display()))?;
-            }
-            crate::checkpoint::restore_links(&mut sys.links, &l.master.links)
-                .map_err(|e| format!("{}: {e}", dir.join("master.state").display()))?;
-            Ok(l)
-        });
+        let tried = crate::checkpoint::read(dir, scene, h, &names)
+            .and_then(|l| crate::checkpoint::restore(sys, &l).map(|_| l));
         match tried {
             Ok(l) => {
                 for r in &refused {
@@ -586,11 +579,7 @@ impl Checkpointer {
         rec: &mut Record,
         step: usize,
     ) {
-        let states: Result<Vec<(String, Vec<u8>)>, _> = sys
-            .units
-            .iter_mut()
-            .map(|u| u.serialize().map(|b| (u.name().to_string(), b)))
-            .collect();
+        let states = crate::checkpoint::unit_states(sys);
         let result = states.map_err(|e| e.to_string()).and_then(|units| {
             let master = crate::checkpoint::MasterState {
                 step: step as u64,

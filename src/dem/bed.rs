@@ -164,6 +164,21 @@ pub struct StageCheckpoints {
     pub stop_after: Option<u64>,
 }
 
+impl StageCheckpoints {
+    /// After `done` steps in this call, the last checkpoint written at `last`: whether to write
+    /// one now, and why to stop after it (a signal's name, or "request" for `stop_after`).
+    pub fn poll(&self, done: u64, last: std::time::Instant) -> (bool, Option<&'static str>) {
+        let stop = match crate::interrupt::requested() {
+            Some(sig) => Some(crate::interrupt::name(sig)),
+            None => self.stop_after.filter(|&n| done >= n).map(|_| "request"),
+        };
+        (
+            stop.is_some() || last.elapsed().as_secs_f64() >= self.interval,
+            stop,
+        )
+    }
+}
+
 /// A settling checkpoint: the solver after `step` steps of the settling whose `key` it holds.
 #[derive(serde::Deserialize)]
 struct SettleCheckpoint {
@@ -308,9 +323,8 @@ pub fn settle_resumable(
             );
         }
         let Some(c) = ck else { continue };
-        let signal = crate::interrupt::requested();
-        let stop = signal.is_some() || c.stop_after.is_some_and(|n| (k + 1 - k0) as u64 >= n);
-        if stop || last_ck.elapsed().as_secs_f64() >= c.interval {
+        let (write, stop) = c.poll((k + 1 - k0) as u64, last_ck);
+        if write {
             let state = SettleCheckpointRef {
                 format: 1,
                 key: &key,
@@ -320,10 +334,9 @@ pub fn settle_resumable(
             save_settle(&c.path, &state)?;
             last_ck = std::time::Instant::now();
         }
-        if stop {
+        if let Some(by) = stop {
             return Err(DemError::Stopped(format!(
-                "settling stopped by {} at step {} of {steps} (t = {:.4} s): its checkpoint is {}; the same command goes on from there",
-                signal.map_or("request", crate::interrupt::name),
+                "settling stopped by {by} at step {} of {steps} (t = {:.4} s): its checkpoint is {}; the same command goes on from there",
                 k + 1,
                 s.time,
                 c.path.display()
