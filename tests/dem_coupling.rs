@@ -99,7 +99,7 @@ fn lumped_heating() {
     )
     .unwrap();
     let _ = s.coupling_fields(&gas, 1e-3);
-    let eps = s.gas.eps[0];
+    let eps = s.gas_at_particles(&gas).eps[0];
     let re = eps * rho * u * d / mu;
     let pr = mu * cp / k_f;
     let nu = (7.0 - 10.0 * eps + 5.0 * eps * eps) * (1.0 + 0.7 * re.powf(0.2) * pr.powf(1.0 / 3.0))
@@ -165,6 +165,8 @@ fn mapping_conserves_volume_momentum_heat() {
         .unwrap();
         let dtm = 2e-4;
         let f = s.coupling_fields(&gas, dtm);
+        // The interpolation the fields' drag and heat rates used (the same bits).
+        let at = s.gas_at_particles(&gas).clone();
         let pp = &s.particles;
         let v_solid: f64 = (0..pp.len()).map(|i| pp.volume(i)).sum();
         let v_map: f64 = f.porosity.iter().map(|e| (1.0 - e) * vc).sum();
@@ -180,10 +182,10 @@ fn mapping_conserves_volume_momentum_heat() {
         let mut heat_t = 0.0;
         for i in 0..pp.len() {
             use hotbed::dem::drag::DragLaw;
-            let slip: [f64; 3] = std::array::from_fn(|a| s.gas.u[i][a] - pp.v[i][a]);
+            let slip: [f64; 3] = std::array::from_fn(|a| at.u[i][a] - pp.v[i][a]);
             let sn = slip.iter().map(|x| x * x).sum::<f64>().sqrt();
             let b = pp.volume(i)
-                * drag.beta_per_solid(s.gas.eps[i], s.gas.rho[i], 1.8e-5, sn, pp.diameter[i]);
+                * drag.beta_per_solid(at.eps[i], at.rho[i], 1.8e-5, sn, pp.diameter[i]);
             for (f, sl) in f_particles.iter_mut().zip(slip) {
                 *f += b * sl;
             }

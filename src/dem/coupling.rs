@@ -77,7 +77,13 @@ impl Kernel {
     /// Weights of axis `a` at coordinate `x` \[m\].
     #[inline]
     pub fn axis(&self, a: usize, x: f64) -> Axis {
-        let dx = self.grid.size[a] / self.grid.n[a] as f64;
+        self.axis_dx(a, x, self.grid.size[a] / self.grid.n[a] as f64)
+    }
+
+    /// [`Kernel::axis`] with the cell size `dx` = [`Grid::dx`]`[a]` given (one division per
+    /// axis and particle instead of two, the same bits).
+    #[inline(always)]
+    pub fn axis_dx(&self, a: usize, x: f64, dx: f64) -> Axis {
         let s = x / dx - 0.5; // position in cell-centre units
         let h = self.half[a];
         if h == 1.0 {
@@ -110,6 +116,12 @@ impl Kernel {
             for w in ax.w[..ax.n].iter_mut() {
                 *w /= sum;
             }
+        } else {
+            // Half-width 0.5 exactly on a cell face: both neighbours weigh 0; the whole weight
+            // goes to the upper one, the limit from above (the particle is never dropped).
+            ax.idx[0] = mirror(s.round() as i64, self.grid.n[a] as i64) as u32;
+            ax.w[0] = 1.0;
+            ax.n = 1;
         }
         ax
     }
@@ -119,7 +131,7 @@ impl Kernel {
     /// units), without the general loop, floor/ceil and normalisation. The same cells and, to
     /// round-off, the same weights; a zero weight is left out, and on an axis of one cell the
     /// two mirrored entries are one of weight 1.
-    #[inline]
+    #[inline(always)]
     fn axis_hat1(&self, a: usize, s: f64) -> Axis {
         let n = self.grid.n[a] as i64;
         let mut ax = Axis {
@@ -162,6 +174,37 @@ impl Kernel {
                 }
             }
         }
+    }
+
+    /// Append the stencil at `x` (the cells and weights of [`Kernel::for_each`], in its order)
+    /// to `cells` and `w`; `dx` = [`Grid::dx`]. Returns the smallest and largest cell appended.
+    #[inline]
+    pub fn push_stencil(
+        &self,
+        x: [f64; 3],
+        dx: [f64; 3],
+        cells: &mut Vec<u32>,
+        w: &mut Vec<f64>,
+    ) -> (u32, u32) {
+        let ax = self.axis_dx(0, x[0], dx[0]);
+        let ay = self.axis_dx(1, x[1], dx[1]);
+        let az = self.axis_dx(2, x[2], dx[2]);
+        let [nx, ny, _] = self.grid.n;
+        let (mut lo, mut hi) = (u32::MAX, 0);
+        for k in 0..az.n {
+            for j in 0..ay.n {
+                let wjk = ay.w[j] * az.w[k];
+                let row = (nx * (ay.idx[j] as usize + ny * az.idx[k] as usize)) as u32;
+                for i in 0..ax.n {
+                    let c = row + ax.idx[i];
+                    lo = lo.min(c);
+                    hi = hi.max(c);
+                    cells.push(c);
+                    w.push(ax.w[i] * wjk);
+                }
+            }
+        }
+        (lo, hi)
     }
 
     /// Kernel-weighted value of a cell field at `x`.
@@ -315,6 +358,40 @@ mod tests {
             out[ax.idx[k] as usize] += ax.w[k];
         }
         out
+    }
+
+    /// The solver's cached stencils come from `push_stencil`: the same cells, weights (bit for
+    /// bit) and order as `for_each`, and the range it returns bounds them, for several widths,
+    /// across the walls and on an axis of one cell.
+    #[test]
+    fn push_stencil_is_for_each() {
+        let grid = Grid {
+            n: [7, 2, 1],
+            size: [0.07, 0.02, 0.01],
+        };
+        for width in [0.5, 1.0, 1.5, 2.0, 3.5] {
+            let k = Kernel::new(grid, width).unwrap();
+            for m in 0..=70 {
+                let x = [m as f64 * 0.001, (m % 11) as f64 * 0.002, 0.004];
+                let mut want = Vec::new();
+                k.for_each(x, |c, w| want.push((c as u32, w.to_bits())));
+                let (mut cells, mut w) = (vec![3u32], vec![0.5]);
+                let (lo, hi) = k.push_stencil(x, grid.dx(), &mut cells, &mut w);
+                let got: Vec<(u32, u64)> = cells[1..]
+                    .iter()
+                    .zip(&w[1..])
+                    .map(|(c, w)| (*c, w.to_bits()))
+                    .collect();
+                assert_eq!(got, want, "width {width}, x {x:?}");
+                let sum: f64 = w[1..].iter().sum();
+                assert!(
+                    (sum - 1.0).abs() <= 8.0 * f64::EPSILON,
+                    "width {width}, x {x:?}: {sum}"
+                );
+                assert_eq!(lo, cells[1..].iter().copied().min().unwrap());
+                assert_eq!(hi, cells[1..].iter().copied().max().unwrap());
+            }
+        }
     }
 
     /// The cell-sized hat's fast path gives the general loop's weights per cell to round-off,

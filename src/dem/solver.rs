@@ -270,12 +270,24 @@ struct Stencils {
     porosity: Vec<f64>,
 }
 
-/// The stencils of one block of particles: particle k's cells are `cell[start[k]..start[k+1]]`.
+/// The stencils of one block of particles: particle k's cells are `cell[start[k]..start[k+1]]`,
+/// all within `lo..=hi` (`lo > hi`: no cells).
 #[derive(Clone, Debug, Default)]
 struct StencilBlock {
     start: Vec<u32>,
     cell: Vec<u32>,
     w: Vec<f64>,
+    lo: u32,
+    hi: u32,
+}
+
+impl StencilBlock {
+    /// Particle k's cells and weights.
+    #[inline]
+    fn of(&self, k: usize) -> (&[u32], &[f64]) {
+        let (a, b) = (self.start[k] as usize, self.start[k + 1] as usize);
+        (&self.cell[a..b], &self.w[a..b])
+    }
 }
 
 impl PartialEq for Stencils {
@@ -863,6 +875,7 @@ impl DemSolver {
 
     fn compute_stencils(&mut self) {
         let k = &self.kernel;
+        let dx = k.grid.dx();
         let x = &self.particles.x;
         let st = &mut self.stencils;
         st.blocks
@@ -875,13 +888,13 @@ impl DemSolver {
                 blk.cell.clear();
                 blk.w.clear();
                 blk.start.push(0);
+                let (mut lo, mut hi) = (u32::MAX, 0);
                 for &xi in xb {
-                    k.for_each(xi, |c, wc| {
-                        blk.cell.push(c as u32);
-                        blk.w.push(wc);
-                    });
+                    let (l, h) = k.push_stencil(xi, dx, &mut blk.cell, &mut blk.w);
+                    (lo, hi) = (lo.min(l), hi.max(h));
                     blk.start.push(blk.cell.len() as u32);
                 }
+                (blk.lo, blk.hi) = (lo, hi);
             });
         self.stencils.key = Some(self.stencil_key());
         self.stencils.porosity = self.mapped_porosity();
@@ -902,22 +915,6 @@ impl DemSolver {
         self.stencils.key == Some(self.stencil_key())
     }
 
-    /// Call `f(cell, weight)` for every cell of particle i's kernel stencil (from the cache when
-    /// it is current; the same cells, weights and order as [`Kernel::for_each`]).
-    #[inline]
-    fn for_each_cell(&self, i: usize, mut f: impl FnMut(usize, f64)) {
-        if self.stencils_current() {
-            let blk = &self.stencils.blocks[i / BLOCK];
-            let k = i % BLOCK;
-            let (a, b) = (blk.start[k] as usize, blk.start[k + 1] as usize);
-            for (&c, &w) in blk.cell[a..b].iter().zip(&blk.w[a..b]) {
-                f(c as usize, w);
-            }
-        } else {
-            self.kernel.for_each(self.particles.x[i], f);
-        }
-    }
-
     /// Interpolate the gas and the porosity to the particles (weights at the current positions)
     /// and store what the drag needs; returns the interpolated gas temperature per particle.
     fn interpolate_gas(&mut self, gas: &GasFields) -> Vec<f64> {
@@ -925,7 +922,17 @@ impl DemSolver {
         crate::stages::time(Stage::InterpolateGas, || self.interpolate_now(gas))
     }
 
+    /// The gas at the particles' current positions (velocity, pressure force, porosity,
+    /// density and drag factors) as the next DEM step's forces use it: [`DemSolver::advance`]
+    /// interpolates the same, with the same bits, as do [`DemSolver::coupling_fields`]'s
+    /// drag and heat rates.
+    pub fn gas_at_particles(&mut self, gas: &GasFields) -> &GasAtParticles {
+        let _ = self.interpolate_gas(gas);
+        &self.gas
+    }
+
     fn interpolate_now(&mut self, gas: &GasFields) -> Vec<f64> {
+        debug_assert!(self.stencils_current());
         let grad = self.kernel.gradient(&gas.p);
         let porosity = &self.stencils.porosity;
         // One record per cell (u, grad p, rho, porosity, T): a stencil cell is one contiguous
@@ -965,15 +972,17 @@ impl DemSolver {
             .zip(t_f.par_chunks_mut(BLOCK))
             .enumerate()
             .for_each(|(b, (((((u, pf), dr), rho), eps), tf))| {
+                let blk = &this.stencils.blocks[b];
                 for k in 0..u.len() {
                     let i = b * BLOCK + k;
                     let mut r = [0.0; 9];
-                    this.for_each_cell(i, |c, w| {
-                        let cv = &cells[c];
+                    let (cs, ws) = blk.of(k);
+                    for (&c, &w) in cs.iter().zip(ws) {
+                        let cv = &cells[c as usize];
                         for q in 0..9 {
                             r[q] += w * cv[q];
                         }
-                    });
+                    }
                     let vol = p.volume(i);
                     let e = r[7].clamp(EPS_MIN_CLOSURE, 1.0);
                     u[k] = [r[0], r[1], r[2]];
@@ -995,22 +1004,37 @@ impl DemSolver {
     fn map_to_cells<const K: usize>(&self, v: impl Fn(usize) -> [f64; K] + Sync) -> [Vec<f64>; K] {
         let cells = self.kernel.grid.cells();
         let n = self.particles.len();
+        let current = self.stencils_current();
         let spans: Vec<(usize, Vec<[f64; K]>)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|b| {
                 let (a, e) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
-                let (mut lo, mut hi) = (usize::MAX, 0);
-                if self.stencils_current() {
-                    let cells = &self.stencils.blocks[b].cell;
-                    lo = cells.iter().fold(lo, |m, &c| m.min(c as usize));
-                    hi = cells.iter().fold(hi, |m, &c| m.max(c as usize));
-                } else {
-                    for i in a..e {
-                        self.for_each_cell(i, |c, _| {
-                            lo = lo.min(c);
-                            hi = hi.max(c);
-                        });
+                if current {
+                    // The cached stencils, read straight from the block.
+                    let blk = &self.stencils.blocks[b];
+                    let (lo, hi) = (blk.lo as usize, blk.hi as usize);
+                    if lo > hi {
+                        return (0, Vec::new());
                     }
+                    let mut acc = vec![[0.0; K]; hi - lo + 1];
+                    for (k, i) in (a..e).enumerate() {
+                        let vi = v(i);
+                        let (cs, ws) = blk.of(k);
+                        for (&c, &w) in cs.iter().zip(ws) {
+                            let s = &mut acc[c as usize - lo];
+                            for q in 0..K {
+                                s[q] += w * vi[q];
+                            }
+                        }
+                    }
+                    return (lo, acc);
+                }
+                let (mut lo, mut hi) = (usize::MAX, 0);
+                for i in a..e {
+                    self.kernel.for_each(self.particles.x[i], |c, _| {
+                        lo = lo.min(c);
+                        hi = hi.max(c);
+                    });
                 }
                 if lo > hi {
                     return (0, Vec::new());
@@ -1018,10 +1042,10 @@ impl DemSolver {
                 let mut acc = vec![[0.0; K]; hi - lo + 1];
                 for i in a..e {
                     let vi = v(i);
-                    self.for_each_cell(i, |c, w| {
+                    self.kernel.for_each(self.particles.x[i], |c, w| {
                         let s = &mut acc[c - lo];
-                        for k in 0..K {
-                            s[k] += w * vi[k];
+                        for q in 0..K {
+                            s[q] += w * vi[q];
                         }
                     });
                 }
@@ -1058,35 +1082,62 @@ impl DemSolver {
     /// The coupling fields for the gas from the current state and gas fields, for a macro step
     /// `dt_macro`; also fixes the particle heat rates used by the next [`DemSolver::advance`].
     pub fn coupling_fields(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
-        let _ = self.interpolate_gas(gas);
+        self.refresh_stencils();
         crate::stages::time(Stage::CouplingFields, || self.map_coupling(gas, dt_macro))
     }
 
-    /// [`DemSolver::coupling_fields`] after the interpolation.
+    /// [`DemSolver::coupling_fields`] with the stencils current. The gas velocity, density and
+    /// porosity at each particle are interpolated here, as [`DemSolver::interpolate_gas`] does
+    /// (the same sums in the same order, so the same bits), and used at once: the pressure
+    /// gradient and temperature, and the stored [`GasAtParticles`], are not needed for the
+    /// fields (the next step interpolates its own gas).
     fn map_coupling(&mut self, gas: &GasFields, dt_macro: f64) -> CouplingFields {
+        debug_assert!(self.stencils_current());
         let g = self.kernel.grid;
         let vc = g.cell_volume();
         let p = &self.particles;
         let n = p.len();
         let pr3 = (gas.mu * gas.cp / gas.k_f).cbrt();
-        let drag = self.params.drag;
-        let cp_p = self.params.cp;
-        let gp = &self.gas;
-        // Per particle: B_a = beta V/(1-eps) and H_a = h_eff A.
-        let bh: Vec<(f64, f64)> = (0..n)
-            .into_par_iter()
-            .with_min_len(BLOCK)
-            .map(|i| {
-                let d = p.diameter[i];
-                let slip = norm(sub(gp.u[i], p.v[i]));
-                let eps = gp.eps[i];
-                let b = p.volume(i) * drag.frozen_beta_per_solid(&gp.drag[i], slip);
-                let re = eps * gp.rho[i] * slip * d / gas.mu;
-                let h = gunn_nusselt_pr3(eps, re, pr3) * gas.k_f / d;
-                let m_cp = p.mass[i] * cp_p;
-                (b, effective_rate(h * PI * d * d, m_cp, dt_macro))
+        let (drag, mu, cp_p) = (self.params.drag, gas.mu, self.params.cp);
+        let porosity = &self.stencils.porosity;
+        // One record per cell (u, rho, porosity): see interpolate_now.
+        let cells: Vec<[f64; 5]> = (0..g.cells())
+            .map(|c| {
+                [
+                    gas.u[0][c],
+                    gas.u[1][c],
+                    gas.u[2][c],
+                    gas.rho[c],
+                    porosity[c],
+                ]
             })
             .collect();
+        // Per particle: B_a = beta V/(1-eps) and H_a = h_eff A.
+        let mut bh = vec![(0.0, 0.0); n];
+        let blocks = &self.stencils.blocks;
+        bh.par_chunks_mut(BLOCK).enumerate().for_each(|(b, out)| {
+            let blk = &blocks[b];
+            for (k, o) in out.iter_mut().enumerate() {
+                let i = b * BLOCK + k;
+                let mut r = [0.0; 5];
+                let (cs, ws) = blk.of(k);
+                for (&c, &w) in cs.iter().zip(ws) {
+                    let cv = &cells[c as usize];
+                    for q in 0..5 {
+                        r[q] += w * cv[q];
+                    }
+                }
+                let d = p.diameter[i];
+                let eps = r[4].clamp(EPS_MIN_CLOSURE, 1.0);
+                let frozen = drag.freeze(eps, r[3], mu, d);
+                let slip = norm(sub([r[0], r[1], r[2]], p.v[i]));
+                let beta = p.volume(i) * drag.frozen_beta_per_solid(&frozen, slip);
+                let re = eps * r[3] * slip * d / mu;
+                let h = gunn_nusselt_pr3(eps, re, pr3) * gas.k_f / d;
+                let m_cp = p.mass[i] * cp_p;
+                *o = (beta, effective_rate(h * PI * d * d, m_cp, dt_macro));
+            }
+        });
         let [beta, a0, a1, a2, hc, hs] = self.map_to_cells(|i| {
             let (b, h) = (bh[i].0 / vc, bh[i].1 / vc);
             let v = p.v[i];
@@ -1099,7 +1150,8 @@ impl DemSolver {
             heat_source: hs,
             heat_coeff: hc,
         };
-        self.heat_rate = bh.iter().map(|r| r.1).collect();
+        self.heat_rate.clear();
+        self.heat_rate.extend(bh.iter().map(|r| r.1));
         self.heat_rate_valid = true;
         out
     }
