@@ -151,6 +151,9 @@ enum Bench {
         macro_steps: usize,
         #[arg(long, default_value_t = 2)]
         threads: usize,
+        /// Rounds of the four paths one after the other; figures are medians over them.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
     },
     /// The cost of the FMI boundary: the same scene through the FMUs and in process.
     Overhead {
@@ -363,10 +366,12 @@ fn main() -> ExitCode {
                 scene,
                 macro_steps,
                 threads,
+                repeat,
             } => hotbed::bench::coupled::bench(&hotbed::bench::coupled::Options {
                 scene: scene.unwrap_or_else(|| "scene_b_d3_t900_f17.55".into()),
                 macro_steps,
                 threads,
+                repeat,
             }),
             Bench::Overhead { scene, t_end } => {
                 hotbed::bench::overhead(scene.as_deref().unwrap_or("default"), t_end)

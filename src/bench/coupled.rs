@@ -12,6 +12,8 @@ pub struct Options {
     pub scene: String,
     pub macro_steps: usize,
     pub threads: usize,
+    /// Rounds of all four paths, one after the other (figures are medians over them).
+    pub repeat: usize,
 }
 
 fn run(
@@ -42,12 +44,25 @@ fn final_dem_state(dir: &std::path::Path) -> Result<crate::dem::unit::DemCore, S
     bincode::deserialize(&bytes).map_err(|e| format!("{}: {e}", f.display()))
 }
 
+/// Median of a few numbers.
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    let m = v.len() / 2;
+    if v.len() % 2 == 1 {
+        v[m]
+    } else {
+        0.5 * (v[m - 1] + v[m])
+    }
+}
+
 pub fn bench(o: &Options) -> Result<(), String> {
     // Both the master and the FMUs' libraries size their thread pools from this.
     std::env::set_var("RAYON_NUM_THREADS", o.threads.to_string());
     let scene = crate::presets::load(&o.scene).map_err(|e| e.to_string())?;
     let h = scene.macro_step();
     let t_end = h * o.macro_steps as f64;
+    let rounds = o.repeat.max(1);
     let tmp = crate::interrupt::TempDir::new("hotbed-bench-coupled-")
         .map_err(|e| format!("cannot make a temporary folder: {e}"))?;
     // Prepares (or finds in the cache) the bed before anything is timed.
@@ -57,86 +72,130 @@ pub fn bench(o: &Options) -> Result<(), String> {
     );
     crate::export::dem_resources(&scene).map_err(|e| e.to_string())?;
 
-    let inproc = run(&scene, true, t_end, &tmp.path().join("inprocess"))?;
-    let st_in = inproc.stages.clone();
-    let core = final_dem_state(&tmp.path().join("inprocess"))?;
-    let n = core.solver.len();
-    let sub = core.solver.substeps(h).map_err(|e| e.to_string())?;
+    // Rounds of the four paths one after the other: on a shared machine the speed drifts by
+    // 10 % and more between minutes, so each path's figure is its median over the rounds, and
+    // each ratio the median of the rounds' ratios (paths of one round ran side by side).
+    let mut walls: Vec<[f64; 4]> = Vec::new();
+    let mut ck: Vec<[f64; 2]> = Vec::new();
+    let (mut st_in, mut st_dem, mut st_fmu) =
+        (Times::default(), Times::default(), Times::default());
+    let mut start: Option<crate::dem::unit::DemCore> = None;
+    let (mut n, mut sub) = (0, 0);
+    for r in 0..rounds {
+        let dir = tmp.path().join(format!("round{r}"));
+        let inproc = run(&scene, true, t_end, &dir.join("inprocess"))?;
+        // The DEM alone starts every round from the first round's end state: the same work.
+        if start.is_none() {
+            let core = final_dem_state(&dir.join("inprocess"))?;
+            n = core.solver.len();
+            sub = core.solver.substeps(h).map_err(|e| e.to_string())?;
+            start = Some(core);
+        }
+        let core = start.as_ref().expect("set above");
+        // The DEM alone: the same particles and gas fields, no exchange.
+        let mut solver = core.solver.clone();
+        let gas = core.inputs.clone();
+        let t1 = Times::now();
+        let w = std::time::Instant::now();
+        for _ in 0..o.macro_steps {
+            solver.advance(h, Some(&gas)).map_err(|e| e.to_string())?;
+        }
+        let dem_alone = w.elapsed().as_secs_f64();
+        let dem_stages = Times::since(&t1);
+        // `bench dem`'s measure: the same particles with no gas at all (no mapping to the
+        // grid; over these few milliseconds the bed barely moves under gravity).
+        let mut bare = core.solver.clone();
+        let w = std::time::Instant::now();
+        for _ in 0..o.macro_steps {
+            bare.advance(h, None).map_err(|e| e.to_string())?;
+        }
+        let dem_bare = w.elapsed().as_secs_f64();
+        let fmu = run(&scene, false, t_end, &dir.join("fmu"))?;
+        walls.push([dem_bare, dem_alone, inproc.wall_seconds, fmu.wall_seconds]);
+        ck.push([
+            inproc.stages.get(Stage::Checkpoint).0,
+            fmu.stages.get(Stage::Checkpoint).0,
+        ]);
+        eprintln!(
+            "hotbed: bench coupled: round {}/{rounds}: bench dem {dem_bare:.2} s, gas frozen \
+             {dem_alone:.2} s, in process {:.2} s, FMUs {:.2} s",
+            r + 1,
+            inproc.wall_seconds,
+            fmu.wall_seconds
+        );
+        (st_in, st_dem, st_fmu) = (inproc.stages, dem_stages, fmu.stages);
+    }
     let per_run = (n * sub * o.macro_steps) as f64;
-
-    // The DEM alone: the same particles and gas fields, no exchange.
-    let mut solver = core.solver.clone();
-    let gas = core.inputs.clone();
-    let t1 = Times::now();
-    let w = std::time::Instant::now();
-    for _ in 0..o.macro_steps {
-        solver.advance(h, Some(&gas)).map_err(|e| e.to_string())?;
-    }
-    let dem_alone = w.elapsed().as_secs_f64();
-    let st_dem = Times::since(&t1);
-    // `bench dem`'s measure: the same particles with no gas at all (no mapping to the grid;
-    // over these few milliseconds the bed barely moves under gravity).
-    let mut bare = core.solver.clone();
-    let w = std::time::Instant::now();
-    for _ in 0..o.macro_steps {
-        bare.advance(h, None).map_err(|e| e.to_string())?;
-    }
-    let dem_bare = w.elapsed().as_secs_f64();
-
-    let fmu = run(&scene, false, t_end, &tmp.path().join("fmu"))?;
-    let st_fmu = fmu.stages.clone();
+    let col = |k: usize| walls.iter().map(|w| w[k]).collect::<Vec<f64>>();
+    let ratio = |num: usize, den: usize| {
+        median(&walls.iter().map(|w| w[num] / w[den]).collect::<Vec<f64>>())
+    };
 
     println!(
         "coupled path on `{}`: {n} particles, {} macro steps of {h:e} s ({sub} DEM steps each), \
-         scheme {}, RAYON_NUM_THREADS={}",
+         scheme {}, RAYON_NUM_THREADS={}, {rounds} round(s) (median, min-max)",
         scene.name, o.macro_steps, scene.coupling.scheme, o.threads
     );
     println!(
-        "{:<36} {:>9} {:>18} {:>13} {:>13}",
-        "path", "wall [s]", "particle-steps/s", "vs DEM alone", "vs bench dem"
+        "{:<36} {:>9} {:>15} {:>18} {:>13} {:>13}",
+        "path", "wall [s]", "min-max [s]", "particle-steps/s", "vs DEM alone", "vs bench dem"
     );
-    let rate = |s: f64| per_run / s;
-    for (label, s) in [
-        ("DEM alone, no gas (bench dem)", dem_bare),
-        ("DEM alone, gas fields frozen", dem_alone),
-        ("in process (units called directly)", inproc.wall_seconds),
-        ("FMUs + master", fmu.wall_seconds),
-    ] {
+    for (k, label) in [
+        "DEM alone, no gas (bench dem)",
+        "DEM alone, gas fields frozen",
+        "in process (units called directly)",
+        "FMUs + master",
+    ]
+    .iter()
+    .enumerate()
+    {
+        let c = col(k);
+        let (lo, hi) = (
+            c.iter().copied().fold(f64::INFINITY, f64::min),
+            c.iter().copied().fold(0.0, f64::max),
+        );
         println!(
-            "{label:<36} {s:>9.2} {:>18.3e} {:>12.1} % {:>12.1} %",
-            rate(s),
-            100.0 * dem_alone / s,
-            100.0 * dem_bare / s
+            "{label:<36} {:>9.2} {:>15} {:>18.3e} {:>12.1} % {:>12.1} %",
+            median(&c),
+            format!("{lo:.2}-{hi:.2}"),
+            per_run / median(&c),
+            100.0 * ratio(1, k),
+            100.0 * ratio(0, k)
         );
     }
-    let ck_in = st_in.get(Stage::Checkpoint).0;
-    let ck_fmu = st_fmu.get(Stage::Checkpoint).0;
+    let without = |k: usize, c: usize, den: usize| {
+        median(
+            &walls
+                .iter()
+                .zip(&ck)
+                .map(|(w, ck)| w[den] / (w[k] - ck[c]))
+                .collect::<Vec<f64>>(),
+        )
+    };
     println!(
-        "without the start and end checkpoints ({ck_in:.2} s in process, {ck_fmu:.2} s through FMUs): \
-         in process {:.1} % / {:.1} %, FMUs {:.1} % / {:.1} % of the DEM alone with gas / without",
-        100.0 * dem_alone / (inproc.wall_seconds - ck_in),
-        100.0 * dem_bare / (inproc.wall_seconds - ck_in),
-        100.0 * dem_alone / (fmu.wall_seconds - ck_fmu),
-        100.0 * dem_bare / (fmu.wall_seconds - ck_fmu)
+        "without the start and end checkpoints (median {:.2} s in process, {:.2} s through FMUs; a \
+         run writes one every output.checkpoint_interval): in process {:.1} % / {:.1} %, FMUs \
+         {:.1} % / {:.1} % of the DEM alone with gas / without",
+        median(&ck.iter().map(|c| c[0]).collect::<Vec<f64>>()),
+        median(&ck.iter().map(|c| c[1]).collect::<Vec<f64>>()),
+        100.0 * without(2, 0, 1),
+        100.0 * without(2, 0, 0),
+        100.0 * without(3, 1, 1),
+        100.0 * without(3, 1, 0)
     );
+    let last = walls.last().expect("at least one round");
     println!();
     println!(
-        "stage shares, in process (wall {:.2} s; stages inside a unit are part of its do_step):",
-        inproc.wall_seconds
+        "stage shares, in process, last round (wall {:.2} s; stages inside a unit are part of its do_step):",
+        last[2]
     );
-    print_stages(
-        &st_in,
-        inproc.wall_seconds,
-        o.macro_steps,
-        Some(&st_dem),
-        dem_alone,
-    );
+    print_stages(&st_in, last[2], o.macro_steps, Some(&st_dem), last[1]);
     println!();
     println!(
-        "master view, through FMUs (wall {:.2} s; the units' own stages are timed inside their libraries):",
-        fmu.wall_seconds
+        "master view, through FMUs, last round (wall {:.2} s; the units' own stages are timed inside their libraries):",
+        last[3]
     );
-    print_stages(&st_fmu, fmu.wall_seconds, o.macro_steps, None, 0.0);
+    print_stages(&st_fmu, last[3], o.macro_steps, None, 0.0);
     Ok(())
 }
 
