@@ -21,9 +21,11 @@ pub enum Stage {
     Integration,
     /// Kernel stencils and porosity at the particles' positions (once per macro step).
     KernelStencils,
-    /// Gas velocity, pressure gradient, density, porosity and temperature at the particles.
+    /// Gas velocity, pressure gradient, density, porosity and temperature at the particles
+    /// (once per macro step, before its DEM steps).
     InterpolateGas,
-    /// Particle drag and heat rates mapped to the grid (beta, alpha, heat fields).
+    /// Particle drag and heat rates mapped to the grid (beta, alpha, heat fields), with the
+    /// interpolation of the gas velocity, density and porosity they need.
     CouplingFields,
     /// Particle temperature update.
     ParticleHeat,

@@ -257,8 +257,9 @@ enum After {
 const STAGE: usize = 64;
 
 /// Kernel stencils (cell, weight) of every particle at the positions of one moment, and the
-/// porosity field they map: the coupling maps the same positions up to six times per macro step
-/// (porosity, interpolation, spreading, and the next step's interpolation). Valid while `key` =
+/// porosity field they map: the coupling maps the same positions four times per macro step
+/// (porosity, the coupling fields' interpolation and spreading, and the next step's
+/// interpolation). Valid while `key` =
 /// (steps, list builds, N) of the solver (a step moves the particles, a build re-sorts them). A
 /// cache: never saved, never compared.
 #[derive(Clone, Debug, Default)]
