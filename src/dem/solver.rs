@@ -259,9 +259,8 @@ const STAGE: usize = 64;
 /// Kernel stencils (cell, weight) of every particle at the positions of one moment, and the
 /// porosity field they map: the coupling maps the same positions four times per macro step
 /// (porosity, the coupling fields' interpolation and spreading, and the next step's
-/// interpolation). Valid while `key` =
-/// (steps, list builds, N) of the solver (a step moves the particles, a build re-sorts them). A
-/// cache: never saved, never compared.
+/// interpolation). Valid while `key` = (steps, list builds, N) of the solver (a step moves the
+/// particles, a build re-sorts them). A cache: never saved, never compared.
 #[derive(Clone, Debug, Default)]
 struct Stencils {
     key: Option<(u64, u64, usize)>,
