@@ -360,9 +360,11 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         let (ik, ise) = initial_drop(&series)
             .map(|f| (f.k, 100.0 * f.rel_se()))
             .unwrap_or((f64::NAN, f64::NAN));
-        let dbs: Vec<f64> = rs
+        // The bubbles of the runs in the fit (a run without contrast, 300 K, has no decay):
+        // h_b = k rho Cp d_b / 4 pairs each rate with its own bubbles.
+        let dbs: Vec<f64> = with
             .iter()
-            .filter_map(|r| plateau_diameter(r).map(|x| x.0))
+            .filter_map(|(r, _)| plateau_diameter(r).map(|x| x.0))
             .collect();
         let db = dbs.iter().sum::<f64>() / dbs.len().max(1) as f64;
         let db_se =

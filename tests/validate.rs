@@ -57,12 +57,18 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
     let mut rng = Rng(9);
     let k = 12.0;
     for t in [300u32, 500, 700, 900] {
+        // The 300 K bubble is far smaller: it must not enter the fitted runs' d_b.
+        let d_b = if t == 300 {
+            0.03
+        } else {
+            0.06 + 1e-5 * t as f64
+        };
         fake_run(
             &camp,
             &format!("scene_b_d2_t{t}_f17.55"),
             t as f64,
             k,
-            0.06 + 1e-5 * t as f64,
+            d_b,
             true,
             &mut rng,
         );
@@ -123,9 +129,10 @@ fn the_report_recovers_a_known_lumped_decay_rate_within_its_uncertainty() {
         text.contains("| 2 | 17.55 |") && text.contains("10.51 ± 2.5 %"),
         "{text}"
     );
-    // h_b from Eq. 26 with V_b/A_b = d_b/4, and the seed's rate through our d_b.
+    // h_b from Eq. 26 with V_b/A_b = d_b/4, and the seed's rate through our d_b: d_b is the
+    // mean plateau of the fitted runs (500-900 K: 0.067 m; with 300 K's it would be 0.058).
     let d_b: f64 = f[10].parse().unwrap();
-    assert!((d_b - 0.066).abs() < 0.003, "{d_b}");
+    assert!((d_b - 0.067).abs() < 0.002, "{d_b}");
     // Tables 3, figures and data.
     let t3 = std::fs::read_to_string(out.join("table3.csv")).unwrap();
     assert!(t3.lines().any(|l| l.starts_with("2,4,2.2,0.5,")), "{t3}");
