@@ -74,16 +74,9 @@ impl Kernel {
         Ok(Kernel { grid, half })
     }
 
-    /// Weights of axis `a` at coordinate `x` \[m\].
+    /// Weights of axis `a` at coordinate `x` \[m\]; `dx` = [`Grid::dx`]`[a]` \[m\].
     #[inline]
-    pub fn axis(&self, a: usize, x: f64) -> Axis {
-        self.axis_dx(a, x, self.grid.size[a] / self.grid.n[a] as f64)
-    }
-
-    /// [`Kernel::axis`] with the cell size `dx` = [`Grid::dx`]`[a]` given (one division per
-    /// axis and particle instead of two, the same bits).
-    #[inline(always)]
-    pub fn axis_dx(&self, a: usize, x: f64, dx: f64) -> Axis {
+    pub fn axis(&self, a: usize, x: f64, dx: f64) -> Axis {
         let s = x / dx - 0.5; // position in cell-centre units
         let h = self.half[a];
         if h == 1.0 {
@@ -131,7 +124,7 @@ impl Kernel {
     /// units), without the general loop, floor/ceil and normalisation. The same cells and, to
     /// round-off, the same weights; a zero weight is left out, and on an axis of one cell the
     /// two mirrored entries are one of weight 1.
-    #[inline(always)]
+    #[inline]
     fn axis_hat1(&self, a: usize, s: f64) -> Axis {
         let n = self.grid.n[a] as i64;
         let mut ax = Axis {
@@ -160,10 +153,17 @@ impl Kernel {
 
     /// Call `f(cell, weight)` for every cell of the stencil at `x`; the weights sum to 1.
     #[inline]
-    pub fn for_each(&self, x: [f64; 3], mut f: impl FnMut(usize, f64)) {
-        let ax = self.axis(0, x[0]);
-        let ay = self.axis(1, x[1]);
-        let az = self.axis(2, x[2]);
+    pub fn for_each(&self, x: [f64; 3], f: impl FnMut(usize, f64)) {
+        self.for_each_dx(x, self.grid.dx(), f)
+    }
+
+    /// [`Kernel::for_each`] with the cell sizes `dx` = [`Grid::dx`] given (a caller mapping
+    /// many particles divides once).
+    #[inline]
+    pub fn for_each_dx(&self, x: [f64; 3], dx: [f64; 3], mut f: impl FnMut(usize, f64)) {
+        let ax = self.axis(0, x[0], dx[0]);
+        let ay = self.axis(1, x[1], dx[1]);
+        let az = self.axis(2, x[2], dx[2]);
         let [nx, ny, _] = self.grid.n;
         for k in 0..az.n {
             for j in 0..ay.n {
@@ -186,24 +186,14 @@ impl Kernel {
         cells: &mut Vec<u32>,
         w: &mut Vec<f64>,
     ) -> (u32, u32) {
-        let ax = self.axis_dx(0, x[0], dx[0]);
-        let ay = self.axis_dx(1, x[1], dx[1]);
-        let az = self.axis_dx(2, x[2], dx[2]);
-        let [nx, ny, _] = self.grid.n;
         let (mut lo, mut hi) = (u32::MAX, 0);
-        for k in 0..az.n {
-            for j in 0..ay.n {
-                let wjk = ay.w[j] * az.w[k];
-                let row = (nx * (ay.idx[j] as usize + ny * az.idx[k] as usize)) as u32;
-                for i in 0..ax.n {
-                    let c = row + ax.idx[i];
-                    lo = lo.min(c);
-                    hi = hi.max(c);
-                    cells.push(c);
-                    w.push(ax.w[i] * wjk);
-                }
-            }
-        }
+        self.for_each_dx(x, dx, |c, wc| {
+            let c = c as u32;
+            lo = lo.min(c);
+            hi = hi.max(c);
+            cells.push(c);
+            w.push(wc);
+        });
         (lo, hi)
     }
 

@@ -282,6 +282,35 @@ struct StencilBlock {
 }
 
 impl StencilBlock {
+    /// The stencils of the particles at `xb` (`dx` = [`crate::grid::Grid::dx`]), in place.
+    fn fill(&mut self, k: &Kernel, dx: [f64; 3], xb: &[V3]) {
+        self.start.clear();
+        self.cell.clear();
+        self.w.clear();
+        self.start.push(0);
+        let (mut lo, mut hi) = (u32::MAX, 0);
+        for &xi in xb {
+            let (l, h) = k.push_stencil(xi, dx, &mut self.cell, &mut self.w);
+            (lo, hi) = (lo.min(l), hi.max(h));
+            self.start.push(self.cell.len() as u32);
+        }
+        (self.lo, self.hi) = (lo, hi);
+    }
+
+    /// `sum_c w_c cells[c]` over particle k's stencil, each component summed in stencil order.
+    #[inline]
+    fn gather<const Q: usize>(&self, k: usize, cells: &[[f64; Q]]) -> [f64; Q] {
+        let mut r = [0.0; Q];
+        let (cs, ws) = self.of(k);
+        for (&c, &w) in cs.iter().zip(ws) {
+            let cv = &cells[c as usize];
+            for q in 0..Q {
+                r[q] += w * cv[q];
+            }
+        }
+        r
+    }
+
     /// Particle k's cells and weights.
     #[inline]
     fn of(&self, k: usize) -> (&[u32], &[f64]) {
@@ -883,19 +912,7 @@ impl DemSolver {
         st.blocks
             .par_iter_mut()
             .zip(x.par_chunks(BLOCK))
-            .for_each(|(blk, xb)| {
-                blk.start.clear();
-                blk.cell.clear();
-                blk.w.clear();
-                blk.start.push(0);
-                let (mut lo, mut hi) = (u32::MAX, 0);
-                for &xi in xb {
-                    let (l, h) = k.push_stencil(xi, dx, &mut blk.cell, &mut blk.w);
-                    (lo, hi) = (lo.min(l), hi.max(h));
-                    blk.start.push(blk.cell.len() as u32);
-                }
-                (blk.lo, blk.hi) = (lo, hi);
-            });
+            .for_each(|(blk, xb)| blk.fill(k, dx, xb));
         self.stencils.key = Some(self.stencil_key());
         self.stencils.porosity = self.mapped_porosity();
     }
@@ -975,14 +992,7 @@ impl DemSolver {
                 let blk = &this.stencils.blocks[b];
                 for k in 0..u.len() {
                     let i = b * BLOCK + k;
-                    let mut r = [0.0; 9];
-                    let (cs, ws) = blk.of(k);
-                    for (&c, &w) in cs.iter().zip(ws) {
-                        let cv = &cells[c as usize];
-                        for q in 0..9 {
-                            r[q] += w * cv[q];
-                        }
-                    }
+                    let r = blk.gather(k, &cells);
                     let vol = p.volume(i);
                     let e = r[7].clamp(EPS_MIN_CLOSURE, 1.0);
                     u[k] = [r[0], r[1], r[2]];
@@ -1009,45 +1019,30 @@ impl DemSolver {
             .into_par_iter()
             .map(|b| {
                 let (a, e) = (b * BLOCK, ((b + 1) * BLOCK).min(n));
-                if current {
-                    // The cached stencils, read straight from the block.
-                    let blk = &self.stencils.blocks[b];
-                    let (lo, hi) = (blk.lo as usize, blk.hi as usize);
-                    if lo > hi {
-                        return (0, Vec::new());
-                    }
-                    let mut acc = vec![[0.0; K]; hi - lo + 1];
-                    for (k, i) in (a..e).enumerate() {
-                        let vi = v(i);
-                        let (cs, ws) = blk.of(k);
-                        for (&c, &w) in cs.iter().zip(ws) {
-                            let s = &mut acc[c as usize - lo];
-                            for q in 0..K {
-                                s[q] += w * vi[q];
-                            }
-                        }
-                    }
-                    return (lo, acc);
-                }
-                let (mut lo, mut hi) = (usize::MAX, 0);
-                for i in a..e {
-                    self.kernel.for_each(self.particles.x[i], |c, _| {
-                        lo = lo.min(c);
-                        hi = hi.max(c);
-                    });
-                }
+                // The cached stencils, or this block's made now (a stale cache, `porosity()`).
+                let fresh;
+                let blk = if current {
+                    &self.stencils.blocks[b]
+                } else {
+                    let mut t = StencilBlock::default();
+                    t.fill(&self.kernel, self.kernel.grid.dx(), &self.particles.x[a..e]);
+                    fresh = t;
+                    &fresh
+                };
+                let (lo, hi) = (blk.lo as usize, blk.hi as usize);
                 if lo > hi {
                     return (0, Vec::new());
                 }
                 let mut acc = vec![[0.0; K]; hi - lo + 1];
-                for i in a..e {
+                for (k, i) in (a..e).enumerate() {
                     let vi = v(i);
-                    self.kernel.for_each(self.particles.x[i], |c, w| {
-                        let s = &mut acc[c - lo];
+                    let (cs, ws) = blk.of(k);
+                    for (&c, &w) in cs.iter().zip(ws) {
+                        let s = &mut acc[c as usize - lo];
                         for q in 0..K {
                             s[q] += w * vi[q];
                         }
-                    });
+                    }
                 }
                 (lo, acc)
             })
@@ -1119,14 +1114,7 @@ impl DemSolver {
             let blk = &blocks[b];
             for (k, o) in out.iter_mut().enumerate() {
                 let i = b * BLOCK + k;
-                let mut r = [0.0; 5];
-                let (cs, ws) = blk.of(k);
-                for (&c, &w) in cs.iter().zip(ws) {
-                    let cv = &cells[c as usize];
-                    for q in 0..5 {
-                        r[q] += w * cv[q];
-                    }
-                }
+                let r = blk.gather(k, &cells);
                 let d = p.diameter[i];
                 let eps = r[4].clamp(EPS_MIN_CLOSURE, 1.0);
                 let frozen = drag.freeze(eps, r[3], mu, d);
