@@ -224,12 +224,23 @@ pub fn bed_cache_dir() -> PathBuf {
 /// table, the box and gravity), and nothing else, so changing `t_end`, the coupling or the
 /// output never settles it again.
 pub fn bed_key(scene: &Scene) -> String {
-    let key = format!(
+    let mut key = format!(
         "bed 2|{}|{}|{:?}",
         toml::to_string(&scene.particles).unwrap_or_default(),
         toml::to_string(&scene.domain).unwrap_or_default(),
         scene.gas.gravity
     );
+    // A deposited bed that is fluidised next is not settled without gas (dem::bed).
+    if matches!(
+        scene.particles.bed,
+        crate::scene::Bed::Fill {
+            packing: crate::scene::Packing::Deposition,
+            ..
+        }
+    ) && scene.preparation.as_ref().is_some_and(|p| p.fluidize)
+    {
+        key.push_str("|fluidised next");
+    }
     let mut h = fmi2_shell::hash::Fnv128::default();
     h.write(key.as_bytes());
     format!("{:032x}", h.finish())

@@ -387,17 +387,21 @@ impl Particles {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", tag = "kind", deny_unknown_fields)]
 pub enum Bed {
-    /// Fill the box bottom to `height` with a jittered lattice and settle it under gravity
-    /// (cached in the FMU's resources when exported).
+    /// Fill the box bottom to `height` (the particle count is that of a porosity 0.4 packing
+    /// of that height) and settle it under gravity (cached in the FMU's resources when
+    /// exported).
     Fill {
         #[serde(deserialize_with = "u::length")]
         height: f64,
-        /// Seed of the jitter.
+        /// Seed of the jitter or of the deposition.
         #[serde(default)]
         seed: u64,
-        /// Settling time \[s\].
+        /// Longest settling \[s\].
         #[serde(default = "settle_default", deserialize_with = "u::time")]
         settle_time: f64,
+        /// How the particles start before settling.
+        #[serde(default, skip_serializing_if = "Packing::is_lattice")]
+        packing: Packing,
     },
     /// A primitive cubic array of `count` spheres with centre spacing `spacing`, starting at
     /// `origin` (the lower corner of the first sphere's cube).
@@ -413,6 +417,26 @@ pub enum Bed {
 
 fn settle_default() -> f64 {
     0.3
+}
+
+/// The start of a `fill` bed's settling.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Packing {
+    /// A jittered simple-cubic lattice (spacing 1.1 d, solid fraction 0.39) that falls into
+    /// place: ~0.2 s of settling for a 0.3 m bed. Left out of the scene's text (and so of its
+    /// bed key) as the default.
+    #[default]
+    Lattice,
+    /// A random packing by sequential deposition (drop and roll, `dem::deposit`), at rest and
+    /// touching: the settling only loads the contacts (milliseconds).
+    Deposition,
+}
+
+impl Packing {
+    pub fn is_lattice(&self) -> bool {
+        *self == Packing::Lattice
+    }
 }
 
 /// Coupling scheme between the two units (the master reads this; the CLI may override).

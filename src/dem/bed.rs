@@ -17,9 +17,14 @@ use super::coupling::Kernel;
 use super::particles::Particles;
 use super::solver::{DemParams, DemSolver};
 use super::DemError;
-use crate::scene::{Bed, Scene};
+use crate::scene::{Bed, Packing, Scene};
 use std::io::Write;
 use std::path::Path;
+
+/// A deposited bed's settling tests its kinetic energy from this time on \[s\]: it starts at
+/// rest, so the test must wait for the contacts to load and the packing to compact under its
+/// weight (3 mm preset: the kinetic energy peaks at ~0.04 s, under the threshold at ~0.13 s).
+pub const DEPOSIT_TEST_FROM: f64 = 0.05;
 
 /// File name of a settled bed in an FMU's resources folder.
 pub const BED_RESOURCE: &str = "bed.dat";
@@ -44,7 +49,7 @@ impl Rng {
 }
 
 /// Diameters of `n` particles from the scene's size distribution (number fractions).
-fn diameters(scene: &Scene, n: usize, rng: &mut Rng) -> Vec<f64> {
+pub(crate) fn diameters(scene: &Scene, n: usize, rng: &mut Rng) -> Vec<f64> {
     let dist = &scene.particles.size_distribution;
     let total: f64 = dist.iter().map(|p| p[1]).sum();
     if dist.is_empty() || total <= 0.0 {
@@ -198,9 +203,17 @@ struct SettleCheckpointRef<'a> {
 }
 
 /// What a settling checkpoint must agree with, beyond the bed key in its file name.
-fn settle_key(p: &Particles, settle_time: f64, damping: f64, steps_per_contact: f64) -> String {
+fn settle_key(
+    p: &Particles,
+    times: [Option<f64>; 2],
+    damping: f64,
+    steps_per_contact: f64,
+) -> String {
+    // A settling tested from a quarter of its time on keeps its old key.
+    let settle_time = times[1].unwrap_or(0.0);
+    let from = times[0].map_or(String::new(), |t| format!("|from {t:e}"));
     format!(
-        "settle 1|{}|{settle_time:e}|{damping:e}|{steps_per_contact:e}|{:016x}",
+        "settle 1|{}|{settle_time:e}|{damping:e}|{steps_per_contact:e}{from}|{:016x}",
         p.len(),
         fmi2_shell::hash::fnv1a64(&bincode::serialize(&p.x).unwrap_or_default())
     )
@@ -268,7 +281,28 @@ pub fn settle_resumable(
     steps_per_contact: f64,
     ck: Option<&StageCheckpoints>,
 ) -> Result<Particles, DemError> {
-    let key = settle_key(&particles, settle_time, damping, steps_per_contact);
+    settle_from(
+        scene,
+        particles,
+        [None, Some(settle_time)],
+        damping,
+        steps_per_contact,
+        ck,
+    )
+}
+
+/// [`settle_resumable`] with the kinetic-energy test from `times[0]` s on (None: from a
+/// quarter of the settling on) and at most `times[1]` s of settling.
+pub fn settle_from(
+    scene: &Scene,
+    particles: Particles,
+    times: [Option<f64>; 2],
+    damping: f64,
+    steps_per_contact: f64,
+    ck: Option<&StageCheckpoints>,
+) -> Result<Particles, DemError> {
+    let settle_time = times[1].unwrap_or(0.0);
+    let key = settle_key(&particles, times, damping, steps_per_contact);
     let resumed = ck.and_then(|c| load_settle(&c.path, &key));
     let (mut s, k0) = match resumed {
         Some(c) => {
@@ -306,7 +340,11 @@ pub fn settle_resumable(
     let (started, mut last_print) = (std::time::Instant::now(), std::time::Instant::now());
     for k in k0..steps {
         s.step()?;
-        if k % 200 == 199 && (k as f64) > 0.25 * steps as f64 && s.kinetic_energy() < ke_small {
+        let tested = match times[0] {
+            Some(t) => (k + 1) as f64 * s.params.dt >= t,
+            None => (k as f64) > 0.25 * steps as f64,
+        };
+        if k % 200 == 199 && tested && s.kinetic_energy() < ke_small {
             break;
         }
         // A long settling (the 1 mm bed: tens of minutes) says where it is.
@@ -382,11 +420,28 @@ pub fn build_bed_resumable(
             height,
             seed,
             settle_time,
+            packing,
         } => {
             let area = scene.domain.lx * scene.domain.ly;
             let n = ((1.0 - FILL_POROSITY) * area * height / mean_volume(scene)).round() as usize;
-            let lattice = jittered_lattice(scene, n.max(1), *seed)?;
-            settle_resumable(scene, lattice, *settle_time, 10.0, 10.0, ck)?
+            match packing {
+                Packing::Lattice => {
+                    let lattice = jittered_lattice(scene, n.max(1), *seed)?;
+                    settle_resumable(scene, lattice, *settle_time, 10.0, 10.0, ck)?
+                }
+                Packing::Deposition => {
+                    let bed = super::deposit::deposit(scene, n.max(1), *seed)?;
+                    // A bed fluidised before the run settles there, in the gas that carries it
+                    // (crate::prepare): settling it first without gas only to lift it again
+                    // would cost as much once more.
+                    if scene.preparation.as_ref().is_some_and(|p| p.fluidize) {
+                        bed
+                    } else {
+                        let times = [Some(DEPOSIT_TEST_FROM), Some(*settle_time)];
+                        settle_from(scene, bed, times, 10.0, 10.0, ck)?
+                    }
+                }
+            }
         }
         Bed::CubicLattice {
             count,

@@ -14,6 +14,7 @@
 //! * [`solver`]: [`DemSolver`], forces (each pair force applied to both particles, even chunks
 //!   then odd ones: the same bits for any thread count), the Euler and velocity-Verlet
 //!   integrators fused into the force pass, sub-stepping, cached kernel stencils.
+//! * [`deposit`]: a random packing by sequential deposition (drop and roll), the fast fill.
 //! * [`bed`]: filling, lattices, saving and loading beds (`bed.dat` in an FMU's resources).
 //! * [`unit`]: [`DemUnit`], the FMI co-simulation unit `hotbed_dem`.
 //! * [`bench`]: throughput and memory figures on a settled bed; LIGGGHTS data export.
@@ -23,6 +24,7 @@ pub mod bed;
 pub mod bench;
 pub mod contact;
 pub mod coupling;
+pub mod deposit;
 pub mod drag;
 pub mod heat;
 pub mod linear_spring;
