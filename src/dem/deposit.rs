@@ -10,12 +10,18 @@
 //! their groove, or the floor) or it rolls off one (a support's force would turn negative) and
 //! goes on. Every motion is along a line or a circle, so each event (touching a new sphere or
 //! wall, a support letting go, the bottom of a groove) is a root of `K + A cos t + B sin t`:
-//! exact, with no time step. A placed sphere never moves again.
+//! exact, with no time step. A placed sphere never moves again. A few spheres (0.5-0.8 % in
+//! tests/dem_deposit.rs) stop where quasi-static rolling is undefined, rolling off a support
+//! while grazing it (its force and the parting speed both zero); they are left touching, not
+//! overlapping, and the DEM settles them.
 //!
 //! The result is a random loose packing (solid fraction about 0.58 away from the walls) of
-//! spheres at rest touching their supports with zero overlap. The DEM then only has to load
-//! the contacts (the overlaps m g / k_n of a static bed, a few per mille of d), not drop a
-//! lattice 0.15 m: the settling shrinks from ~0.2 s of simulated time to a few milliseconds.
+//! spheres at rest touching their supports with zero overlap, built in about 10 us per sphere.
+//! It is a frictionless packing: under the DEM's gravity, with friction 0.1, it still compacts
+//! by about 6 % of its height (3 mm preset: top 0.336 -> 0.316 m, the kinetic energy under the
+//! settling threshold after ~0.13 s of bed time), so settling it is only ~1.35x cheaper than
+//! dropping the lattice (78 s against 105 s wall on 1 thread), and the bed it gives stays
+//! looser than the lattice's once fluidised (see README, *How a `fill` bed starts*).
 
 use super::bed::{diameters, Rng};
 use super::particles::Particles;
