@@ -429,7 +429,9 @@ pub enum Packing {
     #[default]
     Lattice,
     /// A random packing by sequential deposition (drop and roll, `dem::deposit`), at rest and
-    /// touching: the settling only loads the contacts (milliseconds).
+    /// touching (solid fraction 0.585 away from the walls). Frictionless, so it still compacts
+    /// ~6 % under gravity with friction: its settling costs about the lattice's, and when a
+    /// preparation fluidises it next it goes there as deposited.
     Deposition,
 }
 

@@ -1,6 +1,6 @@
 //! The deposition packing (`packing = "deposition"`, `dem::deposit`): no sphere overlaps
-//! another or a wall, the spheres rest (gravity lies in the cone of a sphere's contact
-//! normals, as a frictionless sphere at rest needs), and the bulk solid fraction is that of
+//! another or a wall, every sphere rests (gravity lies in the cone of its contact normals, as
+//! a frictionless sphere at rest needs), and the bulk solid fraction is that of
 //! sequential deposition (Visscher & Bolsterli 1972: 0.582).
 
 use hotbed::dem::deposit::deposit;
@@ -147,17 +147,8 @@ fn check_packing(sc: &Scene, p: &Particles) -> f64 {
         }
     }
     let unsupported: Vec<usize> = (0..n).filter(|&i| !carried(&normals[i], 1e-6)).collect();
-    // Quasi-static rolling is undefined where a sphere rolls off one support while grazing it
-    // (its force and its parting speed both 0): such a sphere stays where it is, touching. The
-    // DEM settles those few; measured 0.5 % (one size) and 0.8 % (two sizes).
-    let share = unsupported.len() as f64 / n as f64;
-    eprintln!(
-        "{} of {n} spheres not at rest ({:.2} %)",
-        unsupported.len(),
-        100.0 * share
-    );
     assert!(
-        share <= 0.015,
+        unsupported.is_empty(),
         "{} of {n} spheres not at rest on their contacts, e.g. {:?}",
         unsupported.len(),
         &unsupported[..unsupported.len().min(5)],
@@ -165,10 +156,11 @@ fn check_packing(sc: &Scene, p: &Particles) -> f64 {
     worst
 }
 
-/// 6,400 spheres of 1 mm in a 20 x 20 d box: no overlap beyond round-off (1e-9 d), at least
-/// 98.5 % of the spheres at rest (see check_packing); the solid fraction 3 d away from the walls and the floor and 4 d under the top, by
-/// point sampling (20^3 points, sampling error ~0.006), within 0.555-0.61 of the 0.582 that
-/// Visscher & Bolsterli give for an unbounded deposit (the sample's ends keep some wall order).
+/// 6,400 spheres of 1 mm in a 20 x 20 d box: no overlap beyond round-off (1e-9 d), every sphere
+/// at rest; the solid fraction 3 d away from the walls and the floor and 4 d under the top, by
+/// point sampling (20^3 points, binomial sampling error 0.0055), within 0.565-0.60 of the 0.582
+/// that Visscher & Bolsterli give for an unbounded deposit (three sampling errors, the sample's
+/// ends keeping some wall order).
 #[test]
 fn deposition_rests_without_overlap_at_the_random_loose_fraction() {
     let sc = scene(
@@ -210,10 +202,10 @@ packing = "deposition""#,
     }
     let phi = inside as f64 / (m * m * m) as f64;
     eprintln!("bulk solid fraction {phi:.4}");
-    assert!((0.555..=0.61).contains(&phi), "bulk solid fraction {phi}");
+    assert!((0.565..=0.60).contains(&phi), "bulk solid fraction {phi}");
 }
 
-/// Two sizes (1 and 1.6 mm, half each by number): no overlap, at least 98.5 % at rest.
+/// Two sizes (1 and 1.6 mm, half each by number): no overlap, every sphere at rest.
 #[test]
 fn deposition_of_two_sizes_rests_without_overlap() {
     let sc = scene(

@@ -10,18 +10,18 @@
 //! their groove, or the floor) or it rolls off one (a support's force would turn negative) and
 //! goes on. Every motion is along a line or a circle, so each event (touching a new sphere or
 //! wall, a support letting go, the bottom of a groove) is a root of `K + A cos t + B sin t`:
-//! exact, with no time step. A placed sphere never moves again. A few spheres (0.5-0.8 % in
-//! tests/dem_deposit.rs) stop where quasi-static rolling is undefined, rolling off a support
-//! while grazing it (its force and the parting speed both zero); they are left touching, not
-//! overlapping, and the DEM settles them.
+//! exact, with no time step. A placed sphere never moves again. Where a groove support's force
+//! only touches zero (rolling on alone, the sphere would at once press into it again), the
+//! sphere keeps to the groove; without that rule about 0.5 % of the spheres would stop there,
+//! not at rest.
 //!
-//! The result is a random loose packing (solid fraction about 0.58 away from the walls) of
-//! spheres at rest touching their supports with zero overlap, built in about 10 us per sphere.
-//! It is a frictionless packing: under the DEM's gravity, with friction 0.1, it still compacts
-//! by about 6 % of its height (3 mm preset: top 0.336 -> 0.316 m, the kinetic energy under the
-//! settling threshold after ~0.13 s of bed time), so settling it is only ~1.35x cheaper than
-//! dropping the lattice (78 s against 105 s wall on 1 thread), and the bed it gives stays
-//! looser than the lattice's once fluidised (see README, *How a `fill` bed starts*).
+//! The result is a random loose packing (solid fraction 0.585 away from the walls, the
+//! literature's 0.582) of spheres at rest touching their supports with zero overlap, built in
+//! about 10 us per sphere. It is a frictionless packing: under the DEM's gravity, with friction
+//! 0.1, it still compacts by about 6 % of its height (3 mm preset: top 0.335 -> 0.316 m, the
+//! kinetic energy under the settling threshold after ~0.13 s of bed time), so settling it costs
+//! about what dropping the lattice does, and the bed it gives stays looser than the lattice's
+//! once fluidised (see README, *How a `fill` bed starts*).
 
 use super::bed::{diameters, Rng};
 use super::particles::Particles;
@@ -304,7 +304,7 @@ impl Descent<'_> {
     }
 
     /// The first event along circle `c` from `p`, with supports `sup`: (t, what happens).
-    fn events(&self, c: &Circle, sup: &[Support], t_max: f64) -> (f64, Event) {
+    fn events(&self, c: &Circle, sup: &[Support], t_max: f64, hold: f64) -> (f64, Event) {
         let mut best = (t_max, Event::Bottom);
         // Touching a sphere: |P(t) - c_k|^2 - (r + r_k)^2 falls through 0.
         let reach = c.rho + self.r + self.r_max;
@@ -359,7 +359,7 @@ impl Descent<'_> {
                 for (i, (x, y)) in [(za, zb), (zb, za)].into_iter().enumerate() {
                     let f = [x[0] - cab * y[0], x[1] - cab * y[1], x[2] - cab * y[2]];
                     if let Some(t) = first_fall(f, best.0) {
-                        if t < best.0 {
+                        if t < best.0 && t >= hold {
                             best = (t, Event::Release(i));
                         }
                     }
@@ -459,8 +459,22 @@ impl Descent<'_> {
     /// on top of another.
     fn settle(&self, mut p: V3, rng: &mut Rng) -> V3 {
         let mut touching: Vec<Support> = Vec::with_capacity(4);
+        // The support let go last, and whether the next move keeps it (see below).
+        let (mut released, mut keep) = (None, false);
         for _ in 0..200 {
-            let Some((sup, d)) = self.active(&touching, p, rng) else {
+            let chosen = if keep && touching.len() == 2 {
+                // A sphere that lets go of a support at zero force and at once meets it again
+                // (rolling on, it would press into it) is in fact rolling on in the groove, its
+                // force touching zero there without turning negative: it goes on in the groove,
+                // not letting go of either support for a short way.
+                self.groove(touching[0], touching[1], p)
+                    .map(|c| (touching.clone(), c.v))
+            } else {
+                self.active(&touching, p, rng)
+            };
+            let hold = if keep { 1e-6 } else { 0.0 };
+            keep = false;
+            let Some((sup, d)) = chosen else {
                 return p;
             };
             if d == [0.0; 3] {
@@ -497,13 +511,16 @@ impl Descent<'_> {
                 }
                 _ => return p,
             };
-            let (t, e) = self.events(&c, &sup, t_max);
+            let (t, e) = self.events(&c, &sup, t_max, hold);
             p = c.at(t);
             touching = sup;
             match e {
-                Event::Touch(s) => touching.push(s),
+                Event::Touch(s) => {
+                    keep = t < 1e-9 && released == Some(s);
+                    touching.push(s);
+                }
                 Event::Release(i) => {
-                    touching.remove(i);
+                    released = Some(touching.remove(i));
                 }
                 Event::Bottom => return p,
             }
