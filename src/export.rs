@@ -230,15 +230,7 @@ pub fn bed_key(scene: &Scene) -> String {
         toml::to_string(&scene.domain).unwrap_or_default(),
         scene.gas.gravity
     );
-    // A deposited bed that is fluidised next is not settled without gas (dem::bed).
-    if matches!(
-        scene.particles.bed,
-        crate::scene::Bed::Fill {
-            packing: crate::scene::Packing::Deposition,
-            ..
-        }
-    ) && scene.preparation.as_ref().is_some_and(|p| p.fluidize)
-    {
+    if crate::dem::bed::settled_in_gas(scene) {
         key.push_str("|fluidised next");
     }
     let mut h = fmi2_shell::hash::Fnv128::default();

@@ -205,13 +205,13 @@ struct SettleCheckpointRef<'a> {
 /// What a settling checkpoint must agree with, beyond the bed key in its file name.
 fn settle_key(
     p: &Particles,
-    times: [Option<f64>; 2],
+    test_from: Option<f64>,
+    settle_time: f64,
     damping: f64,
     steps_per_contact: f64,
 ) -> String {
     // A settling tested from a quarter of its time on keeps its old key.
-    let settle_time = times[1].unwrap_or(0.0);
-    let from = times[0].map_or(String::new(), |t| format!("|from {t:e}"));
+    let from = test_from.map_or(String::new(), |t| format!("|from {t:e}"));
     format!(
         "settle 1|{}|{settle_time:e}|{damping:e}|{steps_per_contact:e}{from}|{:016x}",
         p.len(),
@@ -284,25 +284,32 @@ pub fn settle_resumable(
     settle_from(
         scene,
         particles,
-        [None, Some(settle_time)],
+        None,
+        settle_time,
         damping,
         steps_per_contact,
         ck,
     )
 }
 
-/// [`settle_resumable`] with the kinetic-energy test from `times[0]` s on (None: from a
-/// quarter of the settling on) and at most `times[1]` s of settling.
+/// [`settle_resumable`] with the kinetic-energy test from `test_from` s on (None: from a
+/// quarter of the settling on) and at most `settle_time` s of settling.
 pub fn settle_from(
     scene: &Scene,
     particles: Particles,
-    times: [Option<f64>; 2],
+    test_from: Option<f64>,
+    settle_time: f64,
     damping: f64,
     steps_per_contact: f64,
     ck: Option<&StageCheckpoints>,
 ) -> Result<Particles, DemError> {
-    let settle_time = times[1].unwrap_or(0.0);
-    let key = settle_key(&particles, times, damping, steps_per_contact);
+    let key = settle_key(
+        &particles,
+        test_from,
+        settle_time,
+        damping,
+        steps_per_contact,
+    );
     let resumed = ck.and_then(|c| load_settle(&c.path, &key));
     let (mut s, k0) = match resumed {
         Some(c) => {
@@ -340,11 +347,11 @@ pub fn settle_from(
     let (started, mut last_print) = (std::time::Instant::now(), std::time::Instant::now());
     for k in k0..steps {
         s.step()?;
-        let tested = match times[0] {
+        let tested = || match test_from {
             Some(t) => (k + 1) as f64 * s.params.dt >= t,
             None => (k as f64) > 0.25 * steps as f64,
         };
-        if k % 200 == 199 && tested && s.kinetic_energy() < ke_small {
+        if k % 200 == 199 && tested() && s.kinetic_energy() < ke_small {
             break;
         }
         // A long settling (the 1 mm bed: tens of minutes) says where it is.
@@ -403,6 +410,19 @@ pub fn in_id_order(mut p: Particles) -> Particles {
     p
 }
 
+/// Whether the scene's bed is a deposited `fill` that the preparation fluidises next: it then
+/// settles there, in the gas that carries it (crate::prepare), and is not settled without gas
+/// first only to be lifted again (the bed cache key says so too).
+pub fn settled_in_gas(scene: &Scene) -> bool {
+    matches!(
+        scene.particles.bed,
+        Bed::Fill {
+            packing: Packing::Deposition,
+            ..
+        }
+    ) && scene.preparation.as_ref().is_some_and(|p| p.fluidize)
+}
+
 /// Build the scene's bed. `scene_dir` resolves a relative `Bed::File` path.
 pub fn build_bed(scene: &Scene, scene_dir: Option<&Path>) -> Result<Particles, DemError> {
     build_bed_resumable(scene, scene_dir, None)
@@ -431,14 +451,11 @@ pub fn build_bed_resumable(
                 }
                 Packing::Deposition => {
                     let bed = super::deposit::deposit(scene, n.max(1), *seed)?;
-                    // A bed fluidised before the run settles there, in the gas that carries it
-                    // (crate::prepare): settling it first without gas only to lift it again
-                    // would cost as much once more.
-                    if scene.preparation.as_ref().is_some_and(|p| p.fluidize) {
+                    if settled_in_gas(scene) {
                         bed
                     } else {
-                        let times = [Some(DEPOSIT_TEST_FROM), Some(*settle_time)];
-                        settle_from(scene, bed, times, 10.0, 10.0, ck)?
+                        let from = Some(DEPOSIT_TEST_FROM);
+                        settle_from(scene, bed, from, *settle_time, 10.0, 10.0, ck)?
                     }
                 }
             }
