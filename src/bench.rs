@@ -20,7 +20,18 @@ pub fn dem(
     steps: usize,
     liggghts_data: Option<&std::path::Path>,
     integrator: &str,
+    contacts: &str,
 ) -> Result<(), String> {
+    let paths: &[bool] = match contacts {
+        "auto" => &[false],
+        "scalar" => &[true],
+        "both" => &[true, false],
+        other => {
+            return Err(format!(
+                "--contacts: unknown value '{other}' (expected auto, scalar or both)"
+            ))
+        }
+    };
     let integrator = match integrator {
         "euler" => crate::scene::Integrator::Euler,
         "velocity_verlet" => crate::scene::Integrator::VelocityVerlet,
@@ -40,7 +51,8 @@ pub fn dem(
             println!("wrote {} ({} particles)", f.display(), bed.len());
         }
     }
-    crate::dem::bench::print_bench(particles, threads, steps, integrator).map_err(|e| e.to_string())
+    crate::dem::bench::print_bench(particles, threads, steps, integrator, paths)
+        .map_err(|e| e.to_string())
 }
 
 fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {

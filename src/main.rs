@@ -141,6 +141,10 @@ enum Bench {
         /// (what LIGGGHTS's fix nve/sphere does).
         #[arg(long, default_value = "euler")]
         integrator: String,
+        /// Contact law path: auto (lane by lane where the CPU has AVX-512, the solver's
+        /// default), scalar (one contact at a time) or both (side by side, same bits).
+        #[arg(long, default_value = "auto")]
+        contacts: String,
     },
     /// A Scene B preset through the coupled path on its prepared bed: FMUs + master, in
     /// process, and the DEM alone with frozen gas fields, side by side, with stage shares.
@@ -355,12 +359,14 @@ fn main() -> ExitCode {
                 steps,
                 liggghts_data,
                 integrator,
+                contacts,
             } => hotbed::bench::dem(
                 &particles,
                 &threads,
                 steps,
                 liggghts_data.as_deref(),
                 &integrator,
+                &contacts,
             ),
             Bench::Coupled {
                 scene,

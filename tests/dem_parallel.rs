@@ -70,12 +70,24 @@ fn solver_mix(integrator: Integrator, mixed: bool) -> DemSolver {
 /// Steps on a pool of `threads`; the final state (positions, velocities, spins, springs, in id
 /// order), the number of rebuilds and the fewest chunks seen.
 fn run(threads: usize, integrator: Integrator, mixed: bool) -> (Vec<u64>, u64, usize) {
+    run_path(threads, integrator, mixed, false)
+}
+
+/// [`run`] with the contact law one contact at a time (`scalar`) or lane by lane where the CPU
+/// can (the default).
+fn run_path(
+    threads: usize,
+    integrator: Integrator,
+    mixed: bool,
+    scalar: bool,
+) -> (Vec<u64>, u64, usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
         let mut s = solver_mix(integrator, mixed);
+        s.set_scalar_contacts(scalar);
         let mut fewest = usize::MAX;
         for _ in 0..400 {
             s.step().unwrap();
@@ -122,6 +134,105 @@ fn any_thread_count_gives_the_same_bits() {
             );
         }
     }
+}
+
+/// The contact law lane by lane (AVX-512, `hotbed::dem::batch`) gives the bits of the scalar
+/// stages: walls, one size and two sizes (pair constants per contact), sliding and sticking
+/// contacts (friction 0.3, velocities up to 0.5 m/s), rebuilds and 2 threads.
+#[test]
+fn contact_lanes_give_the_scalar_bits() {
+    let s = solver(Integrator::Euler);
+    assert_eq!(s.contact_lanes(), hotbed::dem::batch::has_lanes());
+    if !s.contact_lanes() {
+        eprintln!("this CPU has no AVX-512F: the force pass runs scalar only, nothing to compare");
+        return;
+    }
+    for (integrator, mixed) in [
+        (Integrator::Euler, false),
+        (Integrator::VelocityVerlet, false),
+        (Integrator::Euler, true),
+    ] {
+        for threads in [1, 2] {
+            let (a, builds, _) = run_path(threads, integrator, mixed, true);
+            assert!(builds >= 3, "only {builds} builds");
+            let (b, _, _) = run_path(threads, integrator, mixed, false);
+            assert!(
+                a == b,
+                "{integrator:?} mixed {mixed}, {threads} threads: lanes and scalar differ"
+            );
+        }
+    }
+}
+
+/// `force_lane` (the law without branches, what the lanes run) gives `force_pair`'s bits on
+/// contacts through every branch: clipped normal force, no spring yet, a spring already in the
+/// tangent plane or along the normal, sticking, sliding, and no tangential force at all.
+#[test]
+fn force_lane_matches_force_pair() {
+    use hotbed::dem::contact::{ContactInput, ContactLaw};
+    let law = LinearSpringDashpot::new(1.0e4, 3212.7, 0.9, 0.33, 0.3);
+    let mut seed: u64 = 99;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let (mut slid, mut stuck, mut clipped) = (0, 0, 0);
+    for case in 0..20_000 {
+        let a = [rnd(), rnd(), rnd()];
+        let len = (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt();
+        let n = [a[0] / len, a[1] / len, a[2] / len];
+        let m_eff = 1.0e-5 * (1.0 + rnd());
+        let c = ContactInput {
+            overlap: 1.0e-5 * (0.5 + rnd()),
+            v_n: 0.5 * rnd(),
+            v_t: match case % 5 {
+                4 => [0.0; 3],
+                _ => [0.3 * rnd(), 0.3 * rnd(), 0.3 * rnd()],
+            },
+            n,
+            m_eff,
+            dt: 5.0e-6,
+        };
+        let xi = match case % 5 {
+            0 => [0.0; 3],
+            1 => {
+                // In the tangent plane already: x . n is 0 or rounds near it.
+                let b = [rnd(), rnd(), rnd()];
+                let bn = b[0] * n[0] + b[1] * n[1] + b[2] * n[2];
+                [
+                    1e-5 * (b[0] - bn * n[0]),
+                    1e-5 * (b[1] - bn * n[1]),
+                    1e-5 * (b[2] - bn * n[2]),
+                ]
+            }
+            // Along the normal: nothing is left in the tangent plane (or only rounding).
+            3 => [1e-5 * n[0], 1e-5 * n[1], 1e-5 * n[2]],
+            4 => [0.0; 3],
+            _ => [1e-5 * rnd(), 1e-5 * rnd(), 1e-5 * rnd()],
+        };
+        let pair = law.pair(m_eff);
+        let mut s = xi;
+        let (f_n, f_t) = law.force_pair(&c, &pair, &mut s);
+        let (g_n, g_t, t) = law.force_lane(&c, &pair, xi);
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&[f_n]), bits(&[g_n]), "case {case}: F_n");
+        assert_eq!(bits(&f_t), bits(&g_t), "case {case}: F_t");
+        assert_eq!(bits(&s), bits(&t), "case {case}: spring");
+        let ft = (f_t[0] * f_t[0] + f_t[1] * f_t[1] + f_t[2] * f_t[2]).sqrt();
+        clipped += (f_n == 0.0) as usize;
+        if ft > 0.0 && ft >= 0.3 * f_n * (1.0 - 1e-9) {
+            slid += 1;
+        } else {
+            stuck += 1;
+        }
+    }
+    // Every branch was taken often.
+    assert!(
+        slid > 1000 && stuck > 1000 && clipped > 100,
+        "slid {slid}, stuck {stuck}, clipped {clipped}"
+    );
 }
 
 /// Velocity Verlet inside a communication step does the next step's opening kick and drift in

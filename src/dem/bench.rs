@@ -152,12 +152,14 @@ pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
 }
 
 /// Time `steps` DEM steps (rounded up to whole communication steps) of the settled bed on a
-/// pool of `threads` threads.
+/// pool of `threads` threads; the contact law one contact at a time if `scalar`, else lane by
+/// lane where the CPU can ([`DemSolver::set_scalar_contacts`]).
 pub fn bench(
     n_particles_target: usize,
     threads: usize,
     steps: usize,
     integrator: Integrator,
+    scalar: bool,
 ) -> Result<BenchResult, DemError> {
     let (mut scene, p) = bench_bed(n_particles_target)?;
     scene.particles.integrator = integrator;
@@ -167,6 +169,7 @@ pub fn bench(
         .map_err(|e| DemError::Setup(e.to_string()))?;
     pool.install(|| {
         let mut s = DemSolver::new(&scene, p)?;
+        s.set_scalar_contacts(scalar);
         // Whole communication steps of dt_fluid (10 DEM steps), as the FMU takes them.
         let h = scene.time.dt_fluid;
         let sub = s.substeps(h)?;
@@ -311,14 +314,26 @@ pub fn state_hash(p: &Particles) -> u64 {
     h
 }
 
-/// Run the bench for the given sizes and thread counts and print a table.
+/// Run the bench for the given sizes, thread counts and contact paths (`scalar` flags, see
+/// [`bench`]) and print a table; the last column is the speed-up over the first row of the size
+/// (threads) or over the scalar row before it (lanes).
 pub fn print_bench(
     sizes: &[usize],
     threads: &[usize],
     steps: usize,
     integrator: Integrator,
+    paths: &[bool],
 ) -> Result<(), DemError> {
     println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps, {integrator:?}");
+    println!(
+        "contacts: the contact law one contact at a time (scalar) or 8 lanes at once (lanes, \
+         AVX-512; this CPU: {}); both give the same bits (state hash)",
+        if super::batch::has_lanes() {
+            "has it"
+        } else {
+            "has it not, so lanes runs scalar"
+        }
+    );
     println!(
         "Z: mean coordination number (contacts per particle, each pair counted for both); walls: \
          wall contacts per particle; porosity in the slab 0.2-0.8 of the bed height"
@@ -329,7 +344,7 @@ pub fn print_bench(
          threads (1 = memory-bound)"
     );
     println!(
-        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16}",
+        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16} {:>8}",
         "particles",
         "threads",
         "time [s]",
@@ -341,16 +356,25 @@ pub fn print_bench(
         "rebuilds",
         "B/p-step",
         "of copy bw",
-        "state hash"
+        "state hash",
+        "contacts"
     );
     for &n in sizes {
         let mut base = None;
         for &t in threads {
-            let r = bench(n, t, steps, integrator)?;
-            let speedup = base.map(|b: f64| r.particle_steps_per_second / b);
-            base.get_or_insert(r.particle_steps_per_second);
-            println!(
-                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {}",
+            let mut scalar_rate = None;
+            for &scalar in paths {
+                let r = bench(n, t, steps, integrator, scalar)?;
+                let speedup = match (scalar, scalar_rate) {
+                    (false, Some(b)) => Some(r.particle_steps_per_second / b),
+                    _ => base.map(|b: f64| r.particle_steps_per_second / b),
+                };
+                base.get_or_insert(r.particle_steps_per_second);
+                if scalar {
+                    scalar_rate = Some(r.particle_steps_per_second);
+                }
+                println!(
+                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {:>8} {}",
                 r.n_particles,
                 r.threads,
                 r.seconds,
@@ -364,8 +388,10 @@ pub fn print_bench(
                 100.0 * r.streamed_bytes_per_particle_step * r.particle_steps_per_second
                     / r.copy_bandwidth,
                 r.state_hash,
+                if scalar { "scalar" } else { "lanes" },
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
+            }
         }
     }
     Ok(())

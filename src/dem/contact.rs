@@ -40,6 +40,16 @@ pub trait ContactLaw {
     fn pair(&self, m_eff: f64) -> Self::Pair;
     /// The force with the pair constants `pair(c.m_eff)`.
     fn force_pair(&self, c: &ContactInput, pair: &Self::Pair, xi: &mut V3) -> (f64, V3);
+    /// [`ContactLaw::force_pair`] as a function of the spring, (F_n, F_t, new spring), for the
+    /// lane-wise force kernel ([`super::batch`]). A law vectorises by writing it without
+    /// branches (selects of values computed either way); it must give force_pair's bits
+    /// (`tests/dem_batch.rs`). This default calls force_pair: right, but not vectorised.
+    #[inline(always)]
+    fn force_lane(&self, c: &ContactInput, pair: &Self::Pair, xi: V3) -> (f64, V3, V3) {
+        let mut s = xi;
+        let (f_n, f_t) = self.force_pair(c, pair, &mut s);
+        (f_n, f_t, s)
+    }
     #[inline(always)]
     fn force(&self, c: &ContactInput, xi: &mut V3) -> (f64, V3) {
         self.force_pair(c, &self.pair(c.m_eff), xi)

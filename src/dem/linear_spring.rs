@@ -142,6 +142,40 @@ impl ContactLaw for LinearSpringDashpot {
         (f_n, f_t)
     }
 
+    /// [`ContactLaw::force_pair`] with each branch a select of values computed either way.
+    /// (Flagging the contacts near the Coulomb limit for force_pair instead, to spare the lanes
+    /// their sliding square root and division, was 14 % slower on a settled bed: with mu_f 0.1
+    /// too many contacts are near it.)
+    #[inline(always)]
+    fn force_lane(&self, c: &ContactInput, pair: &[f64; 2], xi: V3) -> (f64, V3, V3) {
+        let [eta_n, eta_t] = *pair;
+        let f_n = self.k_n * c.overlap + eta_n * c.v_n;
+        let f_n = if self.clip && f_n < 0.0 { 0.0 } else { f_n };
+        let xn = dot(xi, c.n);
+        let len0 = norm2(xi);
+        let t = axpy(xi, -xn, c.n);
+        let len1 = norm2(t);
+        let r = (len0 / len1).sqrt();
+        let t = if len1 > 0.0 { scale(t, r) } else { t };
+        let s = if xn != 0.0 { t } else { xi };
+        let s = axpy(s, c.dt, c.v_t);
+        let f_t = axpy(scale(s, -self.k_t), -eta_t, c.v_t);
+        let limit = self.friction * f_n.abs();
+        let ft2 = norm2(f_t);
+        let ft = ft2.sqrt();
+        let slide = ft2 > limit * limit * (1.0 - 1e-12) && ft > limit;
+        let f_s = if ft > 0.0 {
+            scale(f_t, limit / ft)
+        } else {
+            [0.0; 3]
+        };
+        if slide {
+            (f_n, f_s, scale(f_s, -1.0 / self.k_t))
+        } else {
+            (f_n, f_t, s)
+        }
+    }
+
     fn contact_time(&self, m_eff: f64) -> f64 {
         let l = self.e_n.ln();
         (m_eff / self.k_n).sqrt() * (PI * PI + l * l).sqrt()

@@ -6,6 +6,8 @@
 //! * [`neighbour`]: cell binning with a Verlet skin, spatial re-sorting, the half contact list with
 //!   the tangential spring history (kept across rebuilds, keyed by particle ids), and the force
 //!   chunks of the parallel pass.
+//! * [`batch`]: the touching contacts of a force block as a structure of arrays, for laws that
+//!   run them lane by lane (SIMD) with the same bits.
 //! * [`contact`] (trait) and [`linear_spring`] (Cundall-Strack spring-dashpot with Coulomb sliding;
 //!   attractive normal forces clipped to zero).
 //! * [`drag`] (trait, Ergun/Wen-Yu) and [`heat`] (Gunn, exponential-exact temperature step).
@@ -20,6 +22,7 @@
 //! * [`bench`]: throughput and memory figures on a settled bed; LIGGGHTS data export.
 //! * [`vtk`]: particle snapshots.
 
+pub mod batch;
 pub mod bed;
 pub mod bench;
 pub mod contact;

@@ -15,6 +15,7 @@
 //! chunks run together, then the odd ones, each in a fixed order and applying every pair force
 //! to both particles, so every sum has the same order whatever the threads.
 
+use super::batch::{contact_lanes, resultant, LaneOut, LaneSource};
 use super::contact::{ContactInput, ContactLaw, ContactModel};
 use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
 use super::drag::{DragModel, FrozenDrag};
@@ -472,6 +473,10 @@ pub struct DemSolver {
     /// Time-step warnings found at construction.
     pub warnings: Vec<String>,
     all_fixed: bool,
+    /// Contact law one contact at a time even where the CPU has the lanes of
+    /// [`super::batch`] (the same bits either way; for tests and benchmarks).
+    #[serde(skip)]
+    scalar_contacts: bool,
 }
 
 impl DemSolver {
@@ -543,6 +548,7 @@ impl DemSolver {
             wall_force: [[0.0; 3]; 6],
             warnings,
             all_fixed,
+            scalar_contacts: false,
         };
         s.rebuild();
         Ok(s)
@@ -666,6 +672,7 @@ impl DemSolver {
         let mut torque = std::mem::take(&mut p.torque);
         let cs: Vec<usize> = self.list.chunk_start.iter().map(|&c| c as usize).collect();
         let m = cs.len() - 1;
+        let lanes = self.contact_lanes();
         let mut outs = vec![ChunkOut::default(); m];
         let fin = Finish {
             after,
@@ -720,6 +727,7 @@ impl DemSolver {
                     &cs,
                     &mut job,
                     colour,
+                    lanes,
                 );
                 // The chunks this job completes (module notes).
                 let end = match (colour, c) {
@@ -1204,6 +1212,17 @@ impl DemSolver {
         p.temperature.iter().sum::<f64>() / p.len().max(1) as f64
     }
 
+    /// Run the contact law one contact at a time (`true`) or lane by lane where the CPU can
+    /// (`false`, the default); results are the same bits.
+    pub fn set_scalar_contacts(&mut self, scalar: bool) {
+        self.scalar_contacts = scalar;
+    }
+
+    /// Whether the force pass runs the contact law lane by lane (AVX-512, [`super::batch`]).
+    pub fn contact_lanes(&self) -> bool {
+        !self.scalar_contacts && super::batch::has_lanes()
+    }
+
     /// Particle indices in id order (index of particle with id k is `order[k]`).
     pub fn index_of_id(&self) -> Vec<usize> {
         let mut out = vec![0; self.len()];
@@ -1219,7 +1238,8 @@ impl DemSolver {
 /// then, per block of [`STAGE`] particles, in three stages so that the sqrt and divisions of
 /// independent contacts overlap (one contact is a long chain of them): which entries touch,
 /// their geometry, then per particle in entry order the contact law and the force into both
-/// particles. `job.t` collects sum n x F_t; [`Finish`] scales it by the radius.
+/// particles. With `lanes` the last two stages are [`lane_stages`] (the law 8 contacts at a
+/// time, same bits). `job.t` collects sum n x F_t; [`Finish`] scales it by the radius.
 #[allow(clippy::too_many_arguments)]
 fn contact_chunk<L: ContactLaw>(
     [law, wall_law]: [&L; 2],
@@ -1231,6 +1251,7 @@ fn contact_chunk<L: ContactLaw>(
     cs: &[usize],
     job: &mut ChunkJob,
     colour: usize,
+    lanes: bool,
 ) -> ChunkOut {
     let init = colour == 0;
     let c = job.c;
@@ -1249,6 +1270,12 @@ fn contact_chunk<L: ContactLaw>(
     // (1/m_i + 1/m_j, m_eff, pair constants) of the last contact.
     let mut memo = (f64::NAN, 0.0, law.pair(1.0));
     let mut ck: Vec<u32> = Vec::new();
+    let (mut ci, mut cj): (Vec<u32>, Vec<u32>) = Default::default();
+    let mut lane_out = LaneOut::default();
+    // One particle size (masses equal) shares one set of pair constants: the scalar memo's.
+    let inv = &p.inv_mass[p0..p0 + x.len()];
+    let uniform = (lanes && !inv.is_empty() && inv.iter().all(|&a| a == inv[0]))
+        .then(|| law.pair(1.0 / (inv[0] + inv[0])));
     let mut cstart: Vec<usize> = Vec::with_capacity(STAGE + 1);
     let mut geo: Vec<Geo> = Vec::new();
     for i0 in (p0..p1).step_by(STAGE) {
@@ -1258,6 +1285,10 @@ fn contact_chunk<L: ContactLaw>(
         cstart.clear();
         let (eb0, eb1) = (start[i0] as usize, start[i1] as usize);
         ck.resize(eb1 - eb0, 0);
+        if lanes {
+            ci.resize(eb1 - eb0, 0);
+            cj.resize(eb1 - eb0, 0);
+        }
         let mut nc = 0;
         for i in i0..i1 {
             cstart.push(nc);
@@ -1291,11 +1322,33 @@ fn contact_chunk<L: ContactLaw>(
                 *tch = touching as u8;
                 // Branch-free compaction: always write, advance only if touching.
                 ck[nc] = k as u32;
+                if lanes {
+                    // A wall's lane takes the particle itself as its partner (stage 2 redoes it).
+                    let jl = if jj < WALL_KEY0 { jj as usize } else { i };
+                    (ci[nc], cj[nc]) = ((i - p0) as u32, (jl - p0) as u32);
+                }
                 nc += touching as usize;
             }
         }
         cstart.push(nc);
         ck.truncate(nc);
+        if lanes {
+            lane_stages(
+                [law, wall_law],
+                p,
+                params,
+                [js, keys],
+                [&ck, &ci[..nc], &cj[..nc]],
+                uniform,
+                [i0, i1, p0, ebase],
+                &cstart,
+                [x, v, w],
+                [&mut *f, &mut *t, &mut *xi],
+                &mut lane_out,
+                &mut out,
+            );
+            continue;
+        }
         // Stage 2: contact geometry (normal, overlap, relative contact velocity).
         geo.clear();
         for i in i0..i1 {
@@ -1389,4 +1442,114 @@ fn contact_chunk<L: ContactLaw>(
         }
     }
     out
+}
+
+/// Stages 2-3 of [`contact_chunk`] for one block with the contact law lane by lane
+/// ([`super::batch`], AVX-512): the particle-particle contacts in one vectorised loop, then
+/// each wall contact as in the scalar stages, then per particle in entry order each force
+/// into both partners. Same arithmetic, same order of the sums: the scalar stages' bits.
+#[allow(clippy::too_many_arguments)]
+fn lane_stages<L: ContactLaw>(
+    [law, wall_law]: [&L; 2],
+    p: &Particles,
+    params: &DemParams,
+    [js, keys]: [&[u32]; 2],
+    [ck, ci, cj]: [&[u32]; 3],
+    pair: Option<L::Pair>,
+    [i0, i1, p0, ebase]: [usize; 4],
+    cstart: &[usize],
+    [x, v, w]: [&[V3]; 3],
+    [f, t, xi]: [&mut [V3]; 3],
+    lo: &mut LaneOut,
+    out: &mut ChunkOut,
+) {
+    let m = x.len();
+    let (dt, size) = (params.dt, params.size);
+    let inv = &p.inv_mass[p0..p0 + m];
+    let src = LaneSource {
+        x,
+        v,
+        w,
+        diameter: &p.diameter[p0..p0 + m],
+        inv_mass: inv,
+        xi,
+        entry0: ebase,
+        dt,
+    };
+    let ran = contact_lanes(law, src, [ci, cj, ck], pair, lo);
+    debug_assert!(ran, "lanes are only chosen where the CPU has them");
+    // The wall contacts one at a time (their normal is an axis), as in the scalar stages.
+    let mut memo = (f64::NAN, 0.0, law.pair(1.0));
+    for (q, &k) in ck.iter().enumerate() {
+        let jj = js[k as usize];
+        if jj < WALL_KEY0 {
+            continue;
+        }
+        let k = k as usize;
+        let il = ci[q] as usize;
+        let i = il + p0;
+        let (xi_i, ri) = (x[il], 0.5 * p.diameter[i]);
+        let wn = (jj - WALL_KEY0) as usize;
+        let a = wn / 2;
+        let (gap, sign) = if wn.is_multiple_of(2) {
+            (xi_i[a], -1.0)
+        } else {
+            (size[a] - xi_i[a], 1.0)
+        };
+        let mut nrm = [0.0; 3];
+        nrm[a] = sign;
+        let vrel = add(v[il], cross(scale(w[il], ri), nrm));
+        let inv_i = p.inv_mass[i];
+        if inv_i != memo.0 {
+            let m_eff = 1.0 / inv_i;
+            memo = (inv_i, m_eff, law.pair(m_eff));
+        }
+        let v_n = dot(vrel, nrm);
+        let c = ContactInput {
+            overlap: ri - gap,
+            v_n,
+            v_t: axpy(vrel, -v_n, nrm),
+            n: nrm,
+            m_eff: memo.1,
+            dt,
+        };
+        let mut s = xi[k - ebase];
+        let (f_n, f_t) = wall_law.force_pair(&c, &memo.2, &mut s);
+        let (fc, cc) = resultant(f_n, f_t, nrm);
+        for a in 0..3 {
+            (lo.fc[a][q], lo.cc[a][q], lo.xi[a][q]) = (fc[a], cc[a], s[a]);
+        }
+        (lo.overlap[q], lo.d_min[q]) = (ri - gap, 2.0 * ri);
+    }
+    for i in i0..i1 {
+        let mut fs = f[i - p0];
+        let mut ts = t[i - p0];
+        let (q0, q1) = (cstart[i - i0], cstart[i - i0 + 1]);
+        for (q, &k) in (q0..q1).zip(&ck[q0..q1]) {
+            let k = k as usize;
+            let (fc, cc, s) = lo.get(q);
+            xi[k - ebase] = s;
+            fs = add(fs, fc);
+            ts = add(ts, cc);
+            let jj = js[k];
+            if jj < WALL_KEY0 {
+                let j = jj as usize - p0;
+                f[j] = sub(f[j], fc);
+                t[j] = add(t[j], cc);
+            } else {
+                let w = (jj - WALL_KEY0) as usize;
+                out.wall[w] = sub(out.wall[w], fc);
+            }
+            // As in the scalar stage 3.
+            let (overlap, d_min) = (lo.overlap[q], lo.d_min[q]);
+            if overlap > out.worst.0 * d_min * (1.0 - 1e-12) {
+                let ratio = overlap / d_min;
+                if ratio > out.worst.0 {
+                    out.worst = (ratio, p.id[i], keys[k]);
+                }
+            }
+        }
+        f[i - p0] = fs;
+        t[i - p0] = ts;
+    }
 }
