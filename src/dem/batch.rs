@@ -11,8 +11,8 @@
 //! the bits of the scalar path (`tests/dem_batch.rs` checks it on random contacts, and the
 //! solver's state hash is unchanged).
 
-use super::contact::{ContactInput, ContactLaw};
-use super::vec3::{add, axpy, cross, dot, scale, sub, V3};
+use super::contact::ContactLaw;
+use super::vec3::{add, axpy, cross, dot, scale, V3};
 
 /// Per-contact results of the lanes (index q of the block's touching entries).
 #[derive(Clone, Debug, Default)]
@@ -167,6 +167,7 @@ pub fn has_lanes() -> bool {
 
 /// The loop of [`contact_lanes`]: no branches and no bounds checks (indices clamped into
 /// their slices, which they are in already), so that it vectorises with gathers.
+#[cfg(target_arch = "x86_64")]
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn lanes_loop<L: ContactLaw>(
@@ -179,6 +180,8 @@ fn lanes_loop<L: ContactLaw>(
     [s0, s1, s2]: [&mut [f64]; 3],
     [overlap, d_min]: [&mut [f64]; 2],
 ) {
+    use super::contact::ContactInput;
+    use super::vec3::sub;
     let n = ii.len();
     let (jj, kk) = (&jj[..n], &kk[..n]);
     let (f0, f1, f2, c0, c1, c2) = (
