@@ -1376,18 +1376,9 @@ fn contact_chunk<L: ContactLaw>(
                         2.0 * ri.min(rj),
                     )
                 } else {
-                    let w = (jj - WALL_KEY0) as usize;
-                    let a = w / 2;
-                    let (gap, sign) = if w.is_multiple_of(2) {
-                        (xi_i[a], -1.0)
-                    } else {
-                        (size[a] - xi_i[a], 1.0)
-                    };
-                    let mut nrm = [0.0; 3];
-                    nrm[a] = sign;
-                    let rw = scale(wi, ri);
-                    let vrel = add(vi, cross(rw, nrm));
-                    (nrm, ri - gap, vrel, inv_i, 2.0 * ri)
+                    let wn = (jj - WALL_KEY0) as usize;
+                    let (nrm, overlap, vrel) = wall_geometry(wn, [xi_i, vi, wi], ri, size);
+                    (nrm, overlap, vrel, inv_i, 2.0 * ri)
                 });
             }
         }
@@ -1419,29 +1410,59 @@ fn contact_chunk<L: ContactLaw>(
                 let (fc, cc) = (axpy(f_t, -f_n, nrm), cross(nrm, f_t));
                 fs = add(fs, fc);
                 ts = add(ts, cc);
-                if jj < WALL_KEY0 {
-                    let j = jj as usize - p0;
-                    f[j] = sub(f[j], fc);
-                    t[j] = add(t[j], cc);
-                } else {
-                    let w = (jj - WALL_KEY0) as usize;
-                    out.wall[w] = sub(out.wall[w], fc);
-                }
-                // The division only near a new maximum: overlap/d > worst implies, with
-                // correctly rounded operations, overlap > worst d (1 - 1e-12).
+                into_partner(jj, p0, [fc, cc], [&mut *f, &mut *t], &mut out);
                 let (overlap, d_min) = (geo[q].1, geo[q].4);
-                if overlap > out.worst.0 * d_min * (1.0 - 1e-12) {
-                    let ratio = overlap / d_min;
-                    if ratio > out.worst.0 {
-                        out.worst = (ratio, p.id[i], keys[k]);
-                    }
-                }
+                worst_overlap(&mut out, overlap, d_min, [p.id[i], keys[k]]);
             }
             f[i - p0] = fs;
             t[i - p0] = ts;
         }
     }
     out
+}
+
+/// Unit normal (an axis, out of the box), overlap and contact-point velocity of a particle at
+/// `xi_i` with velocity `vi`, spin `wi` and radius `ri` against wall `wn` (x_min, x_max, y_min,
+/// ...) of a box of `size`.
+#[inline(always)]
+fn wall_geometry(wn: usize, [xi_i, vi, wi]: [V3; 3], ri: f64, size: V3) -> (V3, f64, V3) {
+    let a = wn / 2;
+    let (gap, sign) = if wn.is_multiple_of(2) {
+        (xi_i[a], -1.0)
+    } else {
+        (size[a] - xi_i[a], 1.0)
+    };
+    let mut nrm = [0.0; 3];
+    nrm[a] = sign;
+    let rw = scale(wi, ri);
+    (nrm, ri - gap, add(vi, cross(rw, nrm)))
+}
+
+/// The reaction of a contact's force on i, `fc`, and its n x F_t, `cc`, on the partner `jj`
+/// (a particle at local index jj - p0, or a wall).
+#[inline(always)]
+fn into_partner(jj: u32, p0: usize, [fc, cc]: [V3; 2], [f, t]: [&mut [V3]; 2], out: &mut ChunkOut) {
+    if jj < WALL_KEY0 {
+        let j = jj as usize - p0;
+        f[j] = sub(f[j], fc);
+        t[j] = add(t[j], cc);
+    } else {
+        let w = (jj - WALL_KEY0) as usize;
+        out.wall[w] = sub(out.wall[w], fc);
+    }
+}
+
+/// Keep the largest overlap / d_min with its (particle id, partner key). The division only
+/// near a new maximum: overlap/d > worst implies, with correctly rounded operations,
+/// overlap > worst d (1 - 1e-12).
+#[inline(always)]
+fn worst_overlap(out: &mut ChunkOut, overlap: f64, d_min: f64, [id, key]: [u32; 2]) {
+    if overlap > out.worst.0 * d_min * (1.0 - 1e-12) {
+        let ratio = overlap / d_min;
+        if ratio > out.worst.0 {
+            out.worst = (ratio, id, key);
+        }
+    }
 }
 
 /// Stages 2-3 of [`contact_chunk`] for one block with the contact law lane by lane
@@ -1488,17 +1509,9 @@ fn lane_stages<L: ContactLaw>(
         let k = k as usize;
         let il = ci[q] as usize;
         let i = il + p0;
-        let (xi_i, ri) = (x[il], 0.5 * p.diameter[i]);
+        let ri = 0.5 * p.diameter[i];
         let wn = (jj - WALL_KEY0) as usize;
-        let a = wn / 2;
-        let (gap, sign) = if wn.is_multiple_of(2) {
-            (xi_i[a], -1.0)
-        } else {
-            (size[a] - xi_i[a], 1.0)
-        };
-        let mut nrm = [0.0; 3];
-        nrm[a] = sign;
-        let vrel = add(v[il], cross(scale(w[il], ri), nrm));
+        let (nrm, overlap, vrel) = wall_geometry(wn, [x[il], v[il], w[il]], ri, size);
         let inv_i = p.inv_mass[i];
         if inv_i != memo.0 {
             let m_eff = 1.0 / inv_i;
@@ -1506,7 +1519,7 @@ fn lane_stages<L: ContactLaw>(
         }
         let v_n = dot(vrel, nrm);
         let c = ContactInput {
-            overlap: ri - gap,
+            overlap,
             v_n,
             v_t: axpy(vrel, -v_n, nrm),
             n: nrm,
@@ -1519,7 +1532,7 @@ fn lane_stages<L: ContactLaw>(
         for a in 0..3 {
             (lo.fc[a][q], lo.cc[a][q], lo.xi[a][q]) = (fc[a], cc[a], s[a]);
         }
-        (lo.overlap[q], lo.d_min[q]) = (ri - gap, 2.0 * ri);
+        (lo.overlap[q], lo.d_min[q]) = (overlap, 2.0 * ri);
     }
     for i in i0..i1 {
         let mut fs = f[i - p0];
@@ -1531,23 +1544,8 @@ fn lane_stages<L: ContactLaw>(
             xi[k - ebase] = s;
             fs = add(fs, fc);
             ts = add(ts, cc);
-            let jj = js[k];
-            if jj < WALL_KEY0 {
-                let j = jj as usize - p0;
-                f[j] = sub(f[j], fc);
-                t[j] = add(t[j], cc);
-            } else {
-                let w = (jj - WALL_KEY0) as usize;
-                out.wall[w] = sub(out.wall[w], fc);
-            }
-            // As in the scalar stage 3.
-            let (overlap, d_min) = (lo.overlap[q], lo.d_min[q]);
-            if overlap > out.worst.0 * d_min * (1.0 - 1e-12) {
-                let ratio = overlap / d_min;
-                if ratio > out.worst.0 {
-                    out.worst = (ratio, p.id[i], keys[k]);
-                }
-            }
+            into_partner(js[k], p0, [fc, cc], [&mut *f, &mut *t], out);
+            worst_overlap(out, lo.overlap[q], lo.d_min[q], [p.id[i], keys[k]]);
         }
         f[i - p0] = fs;
         t[i - p0] = ts;
