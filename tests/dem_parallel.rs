@@ -11,6 +11,16 @@ use hotbed::scene::Integrator;
 const D: f64 = 0.002;
 const RHO_P: f64 = 2526.0;
 
+/// Pseudo-random numbers in [-0.5, 0.5) (a 64-bit LCG, reproducible everywhere).
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    }
+}
+
 /// 6000 particles on a 20 x 10 x 30 lattice at 1.02 d with pseudo-random velocities up to
 /// 0.5 m/s, falling in a closed box: dense enough for many contacts, lively enough for rebuilds.
 fn solver(integrator: Integrator) -> DemSolver {
@@ -26,13 +36,7 @@ fn solver_mix(integrator: Integrator, mixed: bool) -> DemSolver {
         [0.05, 0.025, 0.08]
     };
     let mut p = Particles::default();
-    let mut seed: u64 = 12345;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = uniform(12345);
     // Spacing 1.02 d, or 1.42 d for the mixed bed so that no pair starts overlapping.
     let s = if mixed { 1.42 * D } else { 1.02 * D };
     for k in 0..30 {
@@ -171,13 +175,7 @@ fn contact_lanes_give_the_scalar_bits() {
 fn force_lane_matches_force_pair() {
     use hotbed::dem::contact::{ContactInput, ContactLaw};
     let law = LinearSpringDashpot::new(1.0e4, 3212.7, 0.9, 0.33, 0.3);
-    let mut seed: u64 = 99;
-    let mut rnd = || {
-        seed = seed
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-    };
+    let mut rnd = uniform(99);
     let (mut slid, mut stuck, mut clipped) = (0, 0, 0);
     for case in 0..20_000 {
         let a = [rnd(), rnd(), rnd()];
