@@ -4,7 +4,9 @@
 # the fused integration: DemSolver::forces_then_with) and of LIGGGHTS 3.8's time loop
 # (Verlet::run: pair, walls, gravity, nve/sphere), on the same settled bed, side by side, under
 # valgrind's callgrind. This VM exposes no hardware counters (perf stat shows none), so the
-# cache figures are callgrind's simulation of the host's D1 and last-level caches.
+# cache figures are callgrind's simulation of the host's D1 and last-level caches. Valgrind
+# emulates no AVX-512, so hotbed runs (and this counts) its scalar contact path, not the lanes
+# of src/dem/batch.rs (same bits; `hotbed bench dem --contacts both` times the two).
 #
 #   bench/liggghts/instructions.sh            # N=50000 STEPS=40: about 5 minutes
 #   N=130000 STEPS=20 bench/liggghts/instructions.sh
