@@ -197,6 +197,8 @@ fn lanes_loop<L: ContactLaw>(
     let m = src.x.len().min(src.v.len()).min(src.w.len());
     let m = m.min(src.diameter.len()).min(src.inv_mass.len());
     let ne = src.xi.len();
+    // A contact has two particles and a spring entry, so both are there whenever n > 0.
+    debug_assert!(n == 0 || (m > 0 && ne > 0), "contacts without particles or entries");
     if m == 0 || ne == 0 {
         return;
     }
