@@ -198,7 +198,10 @@ fn lanes_loop<L: ContactLaw>(
     let m = m.min(src.diameter.len()).min(src.inv_mass.len());
     let ne = src.xi.len();
     // A contact has two particles and a spring entry, so both are there whenever n > 0.
-    debug_assert!(n == 0 || (m > 0 && ne > 0), "contacts without particles or entries");
+    debug_assert!(
+        n == 0 || (m > 0 && ne > 0),
+        "contacts without particles or entries"
+    );
     if m == 0 || ne == 0 {
         return;
     }
