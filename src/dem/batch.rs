@@ -8,7 +8,7 @@
 //!
 //! Lane-wise add, multiply, divide and square root are IEEE operations rounded the same in a
 //! vector register as in a scalar one, and nothing here is fused into an FMA, so the lanes give
-//! the bits of the scalar path (`tests/dem_batch.rs` checks it on random contacts, and the
+//! the bits of the scalar path (`tests/dem_parallel.rs` checks it on random contacts, and the
 //! solver's state hash is unchanged).
 
 use super::contact::ContactLaw;
@@ -52,16 +52,14 @@ impl LaneOut {
     }
 }
 
-/// One contact's geometry: unit normal n from i to j, overlap, approach speed v_n and
-/// tangential relative velocity v_t of the contact point, from x_j - x_i, v_i - v_j,
-/// r_i w_i + r_j w_j and r_i + r_j (the scalar force pass's arithmetic, in its order).
+/// One contact's geometry: unit normal n from i to j, overlap and relative velocity of the
+/// contact point of i, from x_j - x_i, v_i - v_j, r_i w_i + r_j w_j and r_i + r_j (the scalar
+/// force pass's arithmetic, in its order).
 #[inline(always)]
-pub fn geometry(d: V3, vd: V3, rw: V3, rs: f64) -> (V3, f64, f64, V3) {
+pub fn geometry(d: V3, vd: V3, rw: V3, rs: f64) -> (V3, f64, V3) {
     let dist = dot(d, d).sqrt();
     let n = scale(d, 1.0 / dist);
-    let vrel = add(vd, cross(rw, n));
-    let v_n = dot(vrel, n);
-    (n, rs - dist, v_n, axpy(vrel, -v_n, n))
+    (n, rs - dist, add(vd, cross(rw, n)))
 }
 
 /// The force on i and n x F_t from the law's (F_n, F_t).
@@ -210,7 +208,7 @@ fn lanes_loop<L: ContactLaw>(
         let k = (kk[q] as usize).wrapping_sub(src.entry0).min(ne - 1);
         let (ri, rj) = (0.5 * src.diameter[i], 0.5 * src.diameter[j]);
         let rw = axpy(scale(src.w[i], ri), rj, src.w[j]);
-        let (nrm, ov, v_n, v_t) = geometry(
+        let (nrm, ov, vrel) = geometry(
             sub(src.x[j], src.x[i]),
             sub(src.v[i], src.v[j]),
             rw,
@@ -222,14 +220,7 @@ fn lanes_loop<L: ContactLaw>(
             Some(p) => p,
             None => law.pair(m_eff),
         };
-        let c = ContactInput {
-            overlap: ov,
-            v_n,
-            v_t,
-            n: nrm,
-            m_eff,
-            dt: src.dt,
-        };
+        let c = ContactInput::new(nrm, ov, vrel, m_eff, src.dt);
         let (f_n, f_t, s) = law.force_lane(&c, &pq, src.xi[k]);
         let (f, t) = resultant(f_n, f_t, nrm);
         (f0[q], f1[q], f2[q]) = (f[0], f[1], f[2]);

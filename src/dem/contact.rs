@@ -6,7 +6,7 @@
 //! approach speed (> 0 while approaching), `v_t` the tangential relative velocity of the contact
 //! point of i with respect to its partner, `xi` the tangential spring (history) of the pair.
 
-use super::vec3::V3;
+use super::vec3::{axpy, dot, V3};
 use serde::{Deserialize, Serialize};
 
 /// What a contact law needs to know about one contact.
@@ -26,6 +26,23 @@ pub struct ContactInput {
     pub dt: f64,
 }
 
+impl ContactInput {
+    /// The input from the unit normal `n`, the overlap and the relative velocity `vrel` of the
+    /// contact point of i (split here into v_n and v_t).
+    #[inline(always)]
+    pub fn new(n: V3, overlap: f64, vrel: V3, m_eff: f64, dt: f64) -> ContactInput {
+        let v_n = dot(vrel, n);
+        ContactInput {
+            overlap,
+            v_n,
+            v_t: axpy(vrel, -v_n, n),
+            n,
+            m_eff,
+            dt,
+        }
+    }
+}
+
 /// A contact law: the force on particle i, normal magnitude (> 0 = repulsive) and tangential
 /// vector, updating the tangential spring `xi` in place.
 pub trait ContactLaw {
@@ -43,7 +60,7 @@ pub trait ContactLaw {
     /// [`ContactLaw::force_pair`] as a function of the spring, (F_n, F_t, new spring), for the
     /// lane-wise force kernel ([`super::batch`]). A law vectorises by writing it without
     /// branches (selects of values computed either way); it must give force_pair's bits
-    /// (`tests/dem_batch.rs`). This default calls force_pair: right, but not vectorised.
+    /// (`tests/dem_parallel.rs`). This default calls force_pair: right, but not vectorised.
     #[inline(always)]
     fn force_lane(&self, c: &ContactInput, pair: &Self::Pair, xi: V3) -> (f64, V3, V3) {
         let mut s = xi;

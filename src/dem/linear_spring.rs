@@ -144,7 +144,7 @@ impl ContactLaw for LinearSpringDashpot {
 
     /// [`ContactLaw::force_pair`] with each branch a select of values computed either way.
     /// (Flagging the contacts near the Coulomb limit for force_pair instead, to spare the lanes
-    /// their sliding square root and division, was 14 % slower on a settled bed: with mu_f 0.1
+    /// their sliding square root and division, was about 10 % slower on a settled bed: with mu_f 0.1
     /// too many contacts are near it.)
     #[inline(always)]
     fn force_lane(&self, c: &ContactInput, pair: &[f64; 2], xi: V3) -> (f64, V3, V3) {

@@ -1394,20 +1394,11 @@ fn contact_chunk<L: ContactLaw>(
                     let m_eff = 1.0 / inv_sum;
                     memo = (inv_sum, m_eff, law.pair(m_eff));
                 }
-                let v_n = dot(vrel, nrm);
-                let v_t = axpy(vrel, -v_n, nrm);
-                let ci = ContactInput {
-                    overlap,
-                    v_n,
-                    v_t,
-                    n: nrm,
-                    m_eff: memo.1,
-                    dt,
-                };
+                let ci = ContactInput::new(nrm, overlap, vrel, memo.1, dt);
                 let jj = js[k];
                 let l = if jj < WALL_KEY0 { law } else { wall_law };
                 let (f_n, f_t) = l.force_pair(&ci, &memo.2, &mut xi[k - ebase]);
-                let (fc, cc) = (axpy(f_t, -f_n, nrm), cross(nrm, f_t));
+                let (fc, cc) = resultant(f_n, f_t, nrm);
                 fs = add(fs, fc);
                 ts = add(ts, cc);
                 into_partner(jj, p0, [fc, cc], [&mut *f, &mut *t], &mut out);
@@ -1517,15 +1508,7 @@ fn lane_stages<L: ContactLaw>(
             let m_eff = 1.0 / inv_i;
             memo = (inv_i, m_eff, law.pair(m_eff));
         }
-        let v_n = dot(vrel, nrm);
-        let c = ContactInput {
-            overlap,
-            v_n,
-            v_t: axpy(vrel, -v_n, nrm),
-            n: nrm,
-            m_eff: memo.1,
-            dt,
-        };
+        let c = ContactInput::new(nrm, overlap, vrel, memo.1, dt);
         let mut s = xi[k - ebase];
         let (f_n, f_t) = wall_law.force_pair(&c, &memo.2, &mut s);
         let (fc, cc) = resultant(f_n, f_t, nrm);
