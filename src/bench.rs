@@ -22,13 +22,15 @@ pub fn dem(
     integrator: &str,
     contacts: &str,
 ) -> Result<(), String> {
-    let paths: &[bool] = match contacts {
-        "auto" => &[false],
-        "scalar" => &[true],
-        "both" => &[true, false],
+    use crate::dem::batch::ContactPath;
+    let paths: &[ContactPath] = match contacts {
+        "auto" => &[ContactPath::Auto],
+        "scalar" => &[ContactPath::Scalar],
+        "lanes" => &[ContactPath::Lanes],
+        "both" => &[ContactPath::Scalar, ContactPath::Lanes],
         other => {
             return Err(format!(
-                "--contacts: unknown value '{other}' (expected auto, scalar or both)"
+                "--contacts: unknown value '{other}' (expected auto, scalar, lanes or both)"
             ))
         }
     };

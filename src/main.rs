@@ -142,7 +142,8 @@ enum Bench {
         #[arg(long, default_value = "euler")]
         integrator: String,
         /// Contact law path: auto (lane by lane where the CPU has AVX-512, the solver's
-        /// default), scalar (one contact at a time) or both (side by side, same bits).
+        /// default), scalar (one contact at a time), lanes (the lane stages, unvectorised where
+        /// the CPU has no AVX-512) or both (scalar and lanes side by side, same bits).
         #[arg(long, default_value = "auto")]
         contacts: String,
     },

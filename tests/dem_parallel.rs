@@ -2,6 +2,7 @@
 //! results that are bit-identical for any number of threads, through list rebuilds, re-sorts and
 //! both integrators.
 
+use hotbed::dem::batch::ContactPath;
 use hotbed::dem::contact::ContactModel;
 use hotbed::dem::linear_spring::LinearSpringDashpot;
 use hotbed::dem::{DemParams, DemSolver, Kernel, Particles};
@@ -74,16 +75,15 @@ fn solver_mix(integrator: Integrator, mixed: bool) -> DemSolver {
 /// Steps on a pool of `threads`; the final state (positions, velocities, spins, springs, in id
 /// order), the number of rebuilds and the fewest chunks seen.
 fn run(threads: usize, integrator: Integrator, mixed: bool) -> (Vec<u64>, u64, usize) {
-    run_path(threads, integrator, mixed, false)
+    run_path(threads, integrator, mixed, ContactPath::Auto)
 }
 
-/// [`run`] with the contact law one contact at a time (`scalar`) or lane by lane where the CPU
-/// can (the default).
+/// [`run`] with the contact law by `path`.
 fn run_path(
     threads: usize,
     integrator: Integrator,
     mixed: bool,
-    scalar: bool,
+    path: ContactPath,
 ) -> (Vec<u64>, u64, usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -91,7 +91,7 @@ fn run_path(
         .unwrap();
     pool.install(|| {
         let mut s = solver_mix(integrator, mixed);
-        s.set_scalar_contacts(scalar);
+        s.set_contact_path(path);
         let mut fewest = usize::MAX;
         for _ in 0..400 {
             s.step().unwrap();
@@ -140,16 +140,22 @@ fn any_thread_count_gives_the_same_bits() {
     }
 }
 
-/// The contact law lane by lane (AVX-512, `hotbed::dem::batch`) gives the bits of the scalar
-/// stages: walls, one size and two sizes (pair constants per contact), sliding and sticking
-/// contacts (friction 0.3, velocities up to 0.5 m/s), rebuilds and 2 threads.
+/// The contact law's lane stages (`hotbed::dem::batch`: vectorised with AVX-512 where the CPU
+/// has it, else the same loop unvectorised) give the bits of the scalar stages: walls, one size
+/// and two sizes (pair constants per contact), sliding and sticking contacts (friction 0.3,
+/// velocities up to 0.5 m/s), rebuilds and 2 threads. The default path is the lanes exactly
+/// where the CPU has AVX-512.
 #[test]
 fn contact_lanes_give_the_scalar_bits() {
-    let s = solver(Integrator::Euler);
-    assert_eq!(s.contact_lanes(), hotbed::dem::batch::has_lanes());
-    if !s.contact_lanes() {
-        eprintln!("this CPU has no AVX-512F: the force pass runs scalar only, nothing to compare");
-        return;
+    use hotbed::dem::batch::has_lanes;
+    let mut s = solver(Integrator::Euler);
+    assert_eq!(s.contact_lanes(), has_lanes());
+    s.set_contact_path(ContactPath::Lanes);
+    assert!(s.contact_lanes());
+    s.set_contact_path(ContactPath::Scalar);
+    assert!(!s.contact_lanes());
+    if !has_lanes() {
+        eprintln!("this CPU has no AVX-512F: the lane stages run their loop unvectorised");
     }
     for (integrator, mixed) in [
         (Integrator::Euler, false),
@@ -157,9 +163,9 @@ fn contact_lanes_give_the_scalar_bits() {
         (Integrator::Euler, true),
     ] {
         for threads in [1, 2] {
-            let (a, builds, _) = run_path(threads, integrator, mixed, true);
+            let (a, builds, _) = run_path(threads, integrator, mixed, ContactPath::Lanes);
             assert!(builds >= 3, "only {builds} builds");
-            let (b, _, _) = run_path(threads, integrator, mixed, false);
+            let (b, _, _) = run_path(threads, integrator, mixed, ContactPath::Scalar);
             assert!(
                 a == b,
                 "{integrator:?} mixed {mixed}, {threads} threads: lanes and scalar differ"

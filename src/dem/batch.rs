@@ -1,5 +1,6 @@
 //! The contact law of a block's touching particle-particle contacts lane by lane (SIMD), on CPUs
-//! with AVX-512; the force pass keeps its scalar stages everywhere else.
+//! with AVX-512; the force pass keeps its scalar stages everywhere else ([`ContactPath`]: the
+//! lane stages can also run without AVX-512, unvectorised, so the tests check them on any CPU).
 //!
 //! One loop over the contacts reads both partners by index (vector gathers), computes the
 //! geometry and the law without branches ([`ContactLaw::force_lane`]) and writes the force on i,
@@ -83,38 +84,81 @@ pub struct LaneSource<'a> {
     pub dt: f64,
 }
 
+/// How the force pass runs the contact law ([`crate::dem::solver::DemSolver::set_contact_path`]).
+/// Every path gives the same bits.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum ContactPath {
+    /// Lane by lane where the CPU has AVX-512F, else one contact at a time (the default).
+    #[default]
+    Auto,
+    /// One contact at a time.
+    Scalar,
+    /// Lane by lane on any CPU: vectorised where it has AVX-512F, else the same loop compiled
+    /// for the baseline target (no faster than scalar; it lets the tests check the lane
+    /// stages' bits on every CPU).
+    Lanes,
+}
+
+impl ContactPath {
+    /// Whether the force pass takes the lane stages on this CPU.
+    pub fn lanes(self) -> bool {
+        match self {
+            ContactPath::Auto => has_lanes(),
+            ContactPath::Scalar => false,
+            ContactPath::Lanes => true,
+        }
+    }
+
+    /// Short name: `scalar`, `lanes` (AVX-512) or `lanes-base` (the lanes' loop without it).
+    pub fn label(self) -> &'static str {
+        match (self.lanes(), has_lanes()) {
+            (false, _) => "scalar",
+            (true, true) => "lanes",
+            (true, false) => "lanes-base",
+        }
+    }
+}
+
 /// Contacts of particles `i[q]` and `j[q]` (local indices) with spring entry `k[q]`, by
 /// the law's [`ContactLaw::force_lane`], into `out`. With `pair` the pair constants of every
-/// contact (one particle size); without, computed per contact. False (and nothing done) where
-/// the CPU lacks AVX-512F ([`has_lanes`]).
+/// contact (one particle size); without, computed per contact. Vectorised where the CPU has
+/// AVX-512F ([`has_lanes`]), else the same loop for the baseline target (the same bits).
 pub fn contact_lanes<L: ContactLaw>(
     law: &L,
     src: LaneSource,
     idx: [&[u32]; 3],
     pair: Option<L::Pair>,
     out: &mut LaneOut,
-) -> bool {
+) {
+    let n = idx[0].len();
+    out.reserve(n);
+    let LaneOut {
+        fc: [f0, f1, f2],
+        cc: [c0, c1, c2],
+        xi: [s0, s1, s2],
+        overlap,
+        d_min,
+    } = out;
     #[cfg(target_arch = "x86_64")]
     if has_lanes() {
-        let n = idx[0].len();
-        out.reserve(n);
-        let LaneOut {
-            fc: [f0, f1, f2],
-            cc: [c0, c1, c2],
-            xi: [s0, s1, s2],
-            overlap,
-            d_min,
-        } = out;
         // SAFETY: the CPU has AVX-512F (checked above).
         unsafe {
             lanes_avx512(
                 law, src, idx, pair, f0, f1, f2, c0, c1, c2, s0, s1, s2, overlap, d_min,
             )
         };
-        return true;
+        return;
     }
-    let _ = (law, src, idx, pair, out);
-    false
+    lanes_loop(
+        law,
+        src,
+        idx,
+        pair,
+        [f0, f1, f2],
+        [c0, c1, c2],
+        [s0, s1, s2],
+        [overlap, d_min],
+    )
 }
 
 /// [`lanes_loop`] compiled for AVX-512F. The outputs are separate `&mut` arguments so that the
@@ -165,7 +209,6 @@ pub fn has_lanes() -> bool {
 
 /// The loop of [`contact_lanes`]: no branches and no bounds checks (indices clamped into
 /// their slices, which they are in already), so that it vectorises with gathers.
-#[cfg(target_arch = "x86_64")]
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn lanes_loop<L: ContactLaw>(

@@ -2,6 +2,7 @@
 //! (Table 2: k_n 1e4 N/m, k_t 3212.7 N/m, e_n 0.97, beta_0 0.33, friction 0.1, dt 2.5e-6 s,
 //! skin 0.15 d, gravity, no gas), and a LIGGGHTS data-file export of the same bed.
 
+use super::batch::ContactPath;
 use super::bed::{jittered_lattice, load_bed, save_bed, settle_with};
 use super::neighbour::WALL_KEY0;
 use super::particles::Particles;
@@ -152,14 +153,13 @@ pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
 }
 
 /// Time `steps` DEM steps (rounded up to whole communication steps) of the settled bed on a
-/// pool of `threads` threads; the contact law one contact at a time if `scalar`, else lane by
-/// lane where the CPU can ([`DemSolver::set_scalar_contacts`]).
+/// pool of `threads` threads, the contact law by `path` ([`DemSolver::set_contact_path`]).
 pub fn bench(
     n_particles_target: usize,
     threads: usize,
     steps: usize,
     integrator: Integrator,
-    scalar: bool,
+    path: ContactPath,
 ) -> Result<BenchResult, DemError> {
     let (mut scene, p) = bench_bed(n_particles_target)?;
     scene.particles.integrator = integrator;
@@ -169,7 +169,7 @@ pub fn bench(
         .map_err(|e| DemError::Setup(e.to_string()))?;
     pool.install(|| {
         let mut s = DemSolver::new(&scene, p)?;
-        s.set_scalar_contacts(scalar);
+        s.set_contact_path(path);
         // Whole communication steps of dt_fluid (10 DEM steps), as the FMU takes them.
         let h = scene.time.dt_fluid;
         let sub = s.substeps(h)?;
@@ -322,16 +322,16 @@ pub fn print_bench(
     threads: &[usize],
     steps: usize,
     integrator: Integrator,
-    paths: &[bool],
+    paths: &[ContactPath],
 ) -> Result<(), DemError> {
     println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps, {integrator:?}");
     println!(
         "contacts: the contact law one contact at a time (scalar) or 8 lanes at once (lanes, \
-         AVX-512; this CPU: {}); both give the same bits (state hash)",
+         AVX-512; this CPU: {}); all give the same bits (state hash)",
         if super::batch::has_lanes() {
             "has it"
         } else {
-            "has it not, so lanes runs scalar"
+            "has it not, so auto runs scalar and lanes-base is the lanes' loop unvectorised"
         }
     );
     println!(
@@ -363,8 +363,9 @@ pub fn print_bench(
         let mut base = None;
         for &t in threads {
             let mut scalar_rate = None;
-            for &scalar in paths {
-                let r = bench(n, t, steps, integrator, scalar)?;
+            for &path in paths {
+                let r = bench(n, t, steps, integrator, path)?;
+                let scalar = !path.lanes();
                 let speedup = match (scalar, scalar_rate) {
                     (false, Some(b)) => Some(r.particle_steps_per_second / b),
                     _ => base.map(|b: f64| r.particle_steps_per_second / b),
@@ -388,7 +389,7 @@ pub fn print_bench(
                 100.0 * r.streamed_bytes_per_particle_step * r.particle_steps_per_second
                     / r.copy_bandwidth,
                 r.state_hash,
-                if scalar { "scalar" } else { "lanes" },
+                path.label(),
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
             }

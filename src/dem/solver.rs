@@ -15,7 +15,7 @@
 //! chunks run together, then the odd ones, each in a fixed order and applying every pair force
 //! to both particles, so every sum has the same order whatever the threads.
 
-use super::batch::{contact_lanes, resultant, LaneOut, LaneSource};
+use super::batch::{contact_lanes, resultant, ContactPath, LaneOut, LaneSource};
 use super::contact::{ContactInput, ContactLaw, ContactModel};
 use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
 use super::drag::{DragModel, FrozenDrag};
@@ -473,10 +473,10 @@ pub struct DemSolver {
     /// Time-step warnings found at construction.
     pub warnings: Vec<String>,
     all_fixed: bool,
-    /// Contact law one contact at a time even where the CPU has the lanes of
-    /// [`super::batch`] (the same bits either way; for tests and benchmarks).
+    /// How the force pass runs the contact law (the same bits on every path; set for tests
+    /// and benchmarks).
     #[serde(skip)]
-    scalar_contacts: bool,
+    contact_path: ContactPath,
 }
 
 impl DemSolver {
@@ -548,7 +548,7 @@ impl DemSolver {
             wall_force: [[0.0; 3]; 6],
             warnings,
             all_fixed,
-            scalar_contacts: false,
+            contact_path: ContactPath::Auto,
         };
         s.rebuild();
         Ok(s)
@@ -1212,15 +1212,15 @@ impl DemSolver {
         p.temperature.iter().sum::<f64>() / p.len().max(1) as f64
     }
 
-    /// Run the contact law one contact at a time (`true`) or lane by lane where the CPU can
-    /// (`false`, the default); results are the same bits.
-    pub fn set_scalar_contacts(&mut self, scalar: bool) {
-        self.scalar_contacts = scalar;
+    /// How the force pass runs the contact law (default [`ContactPath::Auto`]: lane by lane
+    /// where the CPU has AVX-512); results are the same bits.
+    pub fn set_contact_path(&mut self, path: ContactPath) {
+        self.contact_path = path;
     }
 
-    /// Whether the force pass runs the contact law lane by lane (AVX-512, [`super::batch`]).
+    /// Whether the force pass runs the contact law's lane stages ([`super::batch`]).
     pub fn contact_lanes(&self) -> bool {
-        !self.scalar_contacts && super::batch::has_lanes()
+        self.contact_path.lanes()
     }
 
     /// Particle indices in id order (index of particle with id k is `order[k]`).
@@ -1457,7 +1457,7 @@ fn worst_overlap(out: &mut ChunkOut, overlap: f64, d_min: f64, [id, key]: [u32; 
 }
 
 /// Stages 2-3 of [`contact_chunk`] for one block with the contact law lane by lane
-/// ([`super::batch`], AVX-512): the particle-particle contacts in one vectorised loop, then
+/// ([`super::batch`], vectorised with AVX-512): the particle-particle contacts in one loop, then
 /// each wall contact as in the scalar stages, then per particle in entry order each force
 /// into both partners. Same arithmetic, same order of the sums: the scalar stages' bits.
 #[allow(clippy::too_many_arguments)]
@@ -1488,8 +1488,7 @@ fn lane_stages<L: ContactLaw>(
         entry0: ebase,
         dt,
     };
-    let ran = contact_lanes(law, src, [ci, cj, ck], pair, lo);
-    debug_assert!(ran, "lanes are only chosen where the CPU has them");
+    contact_lanes(law, src, [ci, cj, ck], pair, lo);
     // The wall contacts one at a time (their normal is an axis), as in the scalar stages.
     let mut memo = (f64::NAN, 0.0, law.pair(1.0));
     for (q, &k) in ck.iter().enumerate() {
