@@ -15,6 +15,9 @@
 #                      (velocity_verlet is what LIGGGHTS's fix nve/sphere does; euler is the seed's
 #                      scheme and hotbed's default)
 #   HOTBED [cargo run --release --quiet --]   e.g. HOTBED=target/release/hotbed
+#   PIN [0]            1: run the 1-thread / 1-rank timings pinned to CPU 0 (taskset), both codes.
+#                      A lone unpinned thread may hop between cores and lose its caches (seen on a
+#                      2-vCPU AMD EPYC VM: hotbed 1 thread 4.4e6 unpinned, 5.1-5.6e6 pinned)
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
@@ -23,6 +26,7 @@ SIZES="${SIZES:-50000 130000}"
 STEPS="${STEPS:-3000}"
 REPEAT="${REPEAT:-2}"
 PROCS="${PROCS:-1 2}"
+PIN="${PIN:-0}"
 WORK="${WORK:-$here/out}"
 BED_SOURCE="${BED_SOURCE:-auto}"
 SKIP_HOTBED="${SKIP_HOTBED:-0}"
@@ -48,8 +52,11 @@ cp "$here/params.in" "$here/contact.in" "$here/in.settle" "$here/in.relax" "$her
 cd "$WORK"
 
 # HOTBED: how to call the hotbed CLI (default: cargo run --release in the repository root).
+# PIN_NOW set: pinned to CPU 0 (see PIN).
 hotbed() {
-    if [ -n "${HOTBED:-}" ]; then $HOTBED "$@"; else (cd "$root" && cargo run --release --quiet -- "$@"); fi
+    local pre=()
+    if [ -n "${PIN_NOW:-}" ]; then pre=(taskset -c 0); fi
+    if [ -n "${HOTBED:-}" ]; then "${pre[@]}" $HOTBED "$@"; else (cd "$root" && "${pre[@]}" cargo run --release --quiet -- "$@"); fi
 }
 
 hotbed_can() { # hotbed_can <flag>: does `hotbed bench dem --help` list this flag?
@@ -100,13 +107,20 @@ make_bed() {
     fi
 }
 
+# pinned T: the command prefix that pins a T-thread run (PIN=1 and T=1: CPU 0; else nothing).
+pinned() {
+    if [ "$PIN" = 1 ] && [ "$1" = 1 ]; then echo "taskset -c 0"; fi
+}
+
 # liggghts_rate N P BED: best particle-steps/s over REPEAT runs of in.bench on P ranks.
 liggghts_rate() {
     local n=$1 p=$2 bedfile=$3 best=0 r log line t atoms steps rate builds coord cpu cpurate
+    local pin
+    read -r -a pin <<<"$(pinned "$p")"
     for r in $(seq "$REPEAT"); do
         log="bench_${n}_np${p}_r${r}.log"
         # bash `time` reports the CPU of all ranks (children of mpirun): a load-insensitive cross-check.
-        cpu=$( { TIMEFORMAT='%U %S'; time "${MPIRUN[@]}" -np "$p" liggghts -var bed "$bedfile" \
+        cpu=$( { TIMEFORMAT='%U %S'; time "${pin[@]}" "${MPIRUN[@]}" -np "$p" liggghts -var bed "$bedfile" \
             -var steps "$STEPS" -in in.bench -log "$log" -screen none >/dev/null; } 2>&1 ) \
             || die "liggghts failed, see $WORK/$log"
         # "Loop time of X on P procs for S steps with N atoms" of the timed run (not the warm-up / run 0).
@@ -130,10 +144,11 @@ liggghts_rate() {
 hotbed_rate() {
     local n=$1 t=$2 g=$3 best=0 r out row rate
     hotbed_can --particles || { echo "-"; return 0; }
-    local flag=()
+    local flag=() pin_now
     hotbed_can --integrator && flag=(--integrator "$g")
+    pin_now=$(pinned "$t")
     for r in $(seq "$REPEAT"); do
-        out=$(hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" "${flag[@]}" 2>&1) \
+        out=$(PIN_NOW="$pin_now" hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" "${flag[@]}" 2>&1) \
             || { echo "# hotbed bench dem failed: $out" >&2; echo "-"; return 0; }
         row=$(grep -E '^[[:space:]]*[0-9]+[[:space:]]+[0-9]+[[:space:]]+[0-9.]+[[:space:]]+[0-9.]+([eE][+-]?[0-9]+)?' <<<"$out" | tail -n 1)
         rate=$(awk '{printf "%.0f", $4}' <<<"$row")
@@ -171,6 +186,6 @@ for n in $SIZES; do
 done
 echo "# $(uptime)" >&2
 echo
-echo "particle-steps/s, best of $REPEAT, $STEPS steps, dt 2.5e-6 s (LIGGGHTS: MPI ranks; hotbed: threads)"
+echo "particle-steps/s, best of $REPEAT, $STEPS steps, dt 2.5e-6 s (LIGGGHTS: MPI ranks; hotbed: threads)$( [ "$PIN" = 1 ] && echo ", 1 thread / 1 rank pinned to CPU 0")"
 printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s\n' N "LIGGGHTS 1" "LIGGGHTS 2" "1->2" "hotbed integr." "hotbed 1" "hotbed 2" "1->2" "hb/L 1" "hb/L 2"
 for row in "${rows[@]}"; do echo "$row"; done
