@@ -15,9 +15,9 @@
 #                      (velocity_verlet is what LIGGGHTS's fix nve/sphere does; euler is the seed's
 #                      scheme and hotbed's default)
 #   HOTBED [cargo run --release --quiet --]   e.g. HOTBED=target/release/hotbed
-#   PIN [0]            1: run the 1-thread / 1-rank timings pinned to CPU 0 (taskset), both codes.
-#                      A lone unpinned thread may hop between cores and lose its caches (seen on a
-#                      2-vCPU AMD EPYC VM: hotbed 1 thread 4.4e6 unpinned, 5.1-5.6e6 pinned)
+#   PIN [0]            1: run the 1-thread / 1-rank timings pinned to CPU 0 (taskset), both codes
+#                      (on a 2-vCPU AMD EPYC VM interleaved pinned and free runs were the same within
+#                      the host's drift)
 set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
