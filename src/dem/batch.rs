@@ -149,51 +149,56 @@ pub fn contact_lanes<L: ContactLaw>(
         };
         return;
     }
-    lanes_loop(
-        law,
-        src,
-        idx,
-        pair,
-        [f0, f1, f2],
-        [c0, c1, c2],
-        [s0, s1, s2],
-        [overlap, d_min],
+    lanes_base(
+        law, src, idx, pair, f0, f1, f2, c0, c1, c2, s0, s1, s2, overlap, d_min,
     )
 }
 
-/// [`lanes_loop`] compiled for AVX-512F. The outputs are separate `&mut` arguments so that the
-/// compiler knows no store aliases a load (what lets it vectorise).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f")]
-#[allow(clippy::too_many_arguments)]
-fn lanes_avx512<L: ContactLaw>(
-    law: &L,
-    src: LaneSource,
-    idx: [&[u32]; 3],
-    pair: Option<L::Pair>,
-    f0: &mut [f64],
-    f1: &mut [f64],
-    f2: &mut [f64],
-    c0: &mut [f64],
-    c1: &mut [f64],
-    c2: &mut [f64],
-    s0: &mut [f64],
-    s1: &mut [f64],
-    s2: &mut [f64],
-    overlap: &mut [f64],
-    d_min: &mut [f64],
-) {
-    lanes_loop(
-        law,
-        src,
-        idx,
-        pair,
-        [f0, f1, f2],
-        [c0, c1, c2],
-        [s0, s1, s2],
-        [overlap, d_min],
-    )
+/// [`lanes_loop`] with each output a separate `&mut` argument, so that the compiler knows no
+/// store aliases a load (what lets it vectorise); compiled with the given attributes.
+macro_rules! flat_lanes {
+    ($(#[$attr:meta])* $name:ident) => {
+        $(#[$attr])*
+        #[allow(clippy::too_many_arguments)]
+        fn $name<L: ContactLaw>(
+            law: &L,
+            src: LaneSource,
+            idx: [&[u32]; 3],
+            pair: Option<L::Pair>,
+            f0: &mut [f64],
+            f1: &mut [f64],
+            f2: &mut [f64],
+            c0: &mut [f64],
+            c1: &mut [f64],
+            c2: &mut [f64],
+            s0: &mut [f64],
+            s1: &mut [f64],
+            s2: &mut [f64],
+            overlap: &mut [f64],
+            d_min: &mut [f64],
+        ) {
+            lanes_loop(
+                law,
+                src,
+                idx,
+                pair,
+                [f0, f1, f2],
+                [c0, c1, c2],
+                [s0, s1, s2],
+                [overlap, d_min],
+            )
+        }
+    };
 }
+
+// The loop vectorised for AVX-512F.
+flat_lanes!(
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    lanes_avx512
+);
+// The same loop for the baseline target (no AVX-512: `ContactPath::Lanes` only).
+flat_lanes!(lanes_base);
 
 /// Whether [`contact_lanes`] can run here.
 pub fn has_lanes() -> bool {
