@@ -52,10 +52,10 @@ cp "$here/params.in" "$here/contact.in" "$here/in.settle" "$here/in.relax" "$her
 cd "$WORK"
 
 # HOTBED: how to call the hotbed CLI (default: cargo run --release in the repository root).
-# PIN_NOW set: pinned to CPU 0 (see PIN).
+# PIN_NOW: a command prefix from `pinned` (see PIN), empty for none.
 hotbed() {
-    local pre=()
-    if [ -n "${PIN_NOW:-}" ]; then pre=(taskset -c 0); fi
+    local pre
+    read -r -a pre <<<"${PIN_NOW:-}"
     if [ -n "${HOTBED:-}" ]; then "${pre[@]}" $HOTBED "$@"; else (cd "$root" && "${pre[@]}" cargo run --release --quiet -- "$@"); fi
 }
 
