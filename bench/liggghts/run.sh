@@ -5,7 +5,12 @@
 # threads, on the same dense settled bed of 2 mm glass, and print particle-steps/s side by side.
 #
 # Env knobs (defaults in brackets):
-#   SIZES ["50000 130000"]  STEPS [3000]  REPEAT [2] (best of REPEAT)  PROCS ["1 2"]
+#   SIZES ["50000 130000"]  STEPS [3000]  PROCS ["1 2"]
+#   REPEAT [2]         rounds; each round times both codes on every P back to back (LIGGGHTS first in
+#                      odd rounds, hotbed first in even ones). The table gives each code's best of the
+#                      rounds and the median [min-max] of the rounds' own ratios hotbed / LIGGGHTS: the
+#                      host's speed drifts by 10-20 % over minutes, and a ratio of two runs a minute
+#                      apart drifts less than two bests taken at different times
 #   WORK  [bench/liggghts/out]  (beds, logs)
 #   BED_SOURCE [auto]  auto: the bed hotbed's bench uses, exported as a LIGGGHTS data file when the
 #                      CLI offers it, else LIGGGHTS settles its own (in.settle);
@@ -112,54 +117,59 @@ pinned() {
     if [ "$PIN" = 1 ] && [ "$1" = 1 ]; then echo "taskset -c 0"; fi
 }
 
-# liggghts_rate N P BED: best particle-steps/s over REPEAT runs of in.bench on P ranks.
+# liggghts_rate N P BED R: particle-steps/s of one run (round R) of in.bench on P ranks.
 liggghts_rate() {
-    local n=$1 p=$2 bedfile=$3 best=0 r log line t atoms steps rate builds coord cpu cpurate
+    local n=$1 p=$2 bedfile=$3 r=$4 log line t atoms steps rate builds coord cpu cpurate
     local pin
     read -r -a pin <<<"$(pinned "$p")"
-    for r in $(seq "$REPEAT"); do
-        log="bench_${n}_np${p}_r${r}.log"
-        # bash `time` reports the CPU of all ranks (children of mpirun): a load-insensitive cross-check.
-        cpu=$( { TIMEFORMAT='%U %S'; time "${pin[@]}" "${MPIRUN[@]}" -np "$p" liggghts -var bed "$bedfile" \
-            -var steps "$STEPS" -in in.bench -log "$log" -screen none >/dev/null; } 2>&1 ) \
-            || die "liggghts failed, see $WORK/$log"
-        # "Loop time of X on P procs for S steps with N atoms" of the timed run (not the warm-up / run 0).
-        line=$(grep "^Loop time of .* for $STEPS steps" "$log" | tail -n 1)
-        [ -n "$line" ] || die "no 'Loop time' line in $WORK/$log"
-        t=$(awk '{print $4}' <<<"$line"); steps=$(awk '{print $9}' <<<"$line"); atoms=$(awk '{print $12}' <<<"$line")
-        rate=$(awk -v a="$atoms" -v s="$steps" -v t="$t" 'BEGIN{printf "%.0f", a*s/t}')
-        builds=$(grep '^Neighbor list builds' "$log" | sed -n 2p | awk '{print $5}')
-        coord=$(grep '^bed: coordination' "$log" | awk '{print $3}')
-        # CPU-based rate: N (S + 100 warm-up) / (CPU of all ranks / P); includes read_data, so a lower bound.
-        cpurate=$(awk -v a="$atoms" -v s="$steps" -v c="$(tail -n 1 <<<"$cpu")" -v p="$p" \
-            'BEGIN{split(c, u, " "); printf "%.0f", a*(s+100)/((u[1]+u[2])/p)}')
-        echo "#   liggghts N=$atoms np=$p run $r: $steps steps in $t s -> $rate particle-steps/s (CPU-based $cpurate), $builds rebuilds, coordination $coord ($(uptime | sed 's/.*load/load/'))" >&2
-        best=$(awk -v a="$best" -v b="$rate" 'BEGIN{print (b>a)?b:a}')
-    done
-    echo "$best"
+    log="bench_${n}_np${p}_r${r}.log"
+    # bash `time` reports the CPU of all ranks (children of mpirun): a load-insensitive cross-check.
+    cpu=$( { TIMEFORMAT='%U %S'; time "${pin[@]}" "${MPIRUN[@]}" -np "$p" liggghts -var bed "$bedfile" \
+        -var steps "$STEPS" -in in.bench -log "$log" -screen none >/dev/null; } 2>&1 ) \
+        || die "liggghts failed, see $WORK/$log"
+    # "Loop time of X on P procs for S steps with N atoms" of the timed run (not the warm-up / run 0).
+    line=$(grep "^Loop time of .* for $STEPS steps" "$log" | tail -n 1)
+    [ -n "$line" ] || die "no 'Loop time' line in $WORK/$log"
+    t=$(awk '{print $4}' <<<"$line"); steps=$(awk '{print $9}' <<<"$line"); atoms=$(awk '{print $12}' <<<"$line")
+    rate=$(awk -v a="$atoms" -v s="$steps" -v t="$t" 'BEGIN{printf "%.0f", a*s/t}')
+    builds=$(grep '^Neighbor list builds' "$log" | sed -n 2p | awk '{print $5}')
+    coord=$(grep '^bed: coordination' "$log" | awk '{print $3}')
+    # CPU-based rate: N (S + 100 warm-up) / (CPU of all ranks / P); includes read_data, so a lower bound.
+    cpurate=$(awk -v a="$atoms" -v s="$steps" -v c="$(tail -n 1 <<<"$cpu")" -v p="$p" \
+        'BEGIN{split(c, u, " "); printf "%.0f", a*(s+100)/((u[1]+u[2])/p)}')
+    echo "#   liggghts N=$atoms np=$p run $r: $steps steps in $t s -> $rate particle-steps/s (CPU-based $cpurate), $builds rebuilds, coordination $coord ($(uptime | sed 's/.*load/load/'))" >&2
+    echo "$rate"
 }
 
-# hotbed_rate N T G: best particle-steps/s of `hotbed bench dem` with integrator G, or "-" when
-# unavailable. Parses the print_bench table row "particles threads time p-steps/s ..." (4th column).
+# hotbed_rate N T G R: particle-steps/s of one run (round R) of `hotbed bench dem` with integrator
+# G, or "-" when unavailable. Parses the print_bench table row "particles threads time p-steps/s ..."
+# (4th column).
 hotbed_rate() {
-    local n=$1 t=$2 g=$3 best=0 r out row rate
+    local n=$1 t=$2 g=$3 r=$4 out row rate
     hotbed_can --particles || { echo "-"; return 0; }
     local flag=() pin_now
     hotbed_can --integrator && flag=(--integrator "$g")
     pin_now=$(pinned "$t")
-    for r in $(seq "$REPEAT"); do
-        out=$(PIN_NOW="$pin_now" hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" "${flag[@]}" 2>&1) \
-            || { echo "# hotbed bench dem failed: $out" >&2; echo "-"; return 0; }
-        row=$(grep -E '^[[:space:]]*[0-9]+[[:space:]]+[0-9]+[[:space:]]+[0-9.]+[[:space:]]+[0-9.]+([eE][+-]?[0-9]+)?' <<<"$out" | tail -n 1)
-        rate=$(awk '{printf "%.0f", $4}' <<<"$row")
-        [ -n "$row" ] && [ -n "$rate" ] || { echo "# cannot parse hotbed output: $out" >&2; echo "-"; return 0; }
-        echo "#   hotbed ($g): $row  (run $r, $(uptime | sed 's/.*load/load/'))" >&2
-        best=$(awk -v a="$best" -v b="$rate" 'BEGIN{print (b>a)?b:a}')
-    done
-    echo "$best"
+    out=$(PIN_NOW="$pin_now" hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" "${flag[@]}" 2>&1) \
+        || { echo "# hotbed bench dem failed: $out" >&2; echo "-"; return 0; }
+    row=$(grep -E '^[[:space:]]*[0-9]+[[:space:]]+[0-9]+[[:space:]]+[0-9.]+[[:space:]]+[0-9.]+([eE][+-]?[0-9]+)?' <<<"$out" | tail -n 1)
+    rate=$(awk '{printf "%.0f", $4}' <<<"$row")
+    [ -n "$row" ] && [ -n "$rate" ] || { echo "# cannot parse hotbed output: $out" >&2; echo "-"; return 0; }
+    echo "#   hotbed ($g): $row  (run $r, $(uptime | sed 's/.*load/load/'))" >&2
+    echo "$rate"
 }
 
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN{ if (a=="-"||b=="-"||b==0) print "-"; else printf "%.2f", a/b }'; }
+# best A B ...: the largest number ("-" if none is a number).
+best() { printf '%s\n' "$@" | awk '$1 != "-" {if (!n || $1 > b) b = $1; n++} END {if (n) print b; else print "-"}'; }
+# paired "A1 B1" "A2 B2" ...: median [min-max] of the ratios A/B ("-" if no pair has both).
+paired() {
+    printf '%s\n' "$@" | awk '$1 != "-" && $2 != "-" && $2 > 0 {r[++n] = $1 / $2}
+        END {if (!n) {print "-"; exit}
+             for (i = 1; i <= n; i++) for (j = i + 1; j <= n; j++) if (r[j] < r[i]) {t = r[i]; r[i] = r[j]; r[j] = t}
+             m = (n % 2) ? r[(n + 1) / 2] : (r[n / 2] + r[n / 2 + 1]) / 2
+             printf "%.2f [%.2f-%.2f]", m, r[1], r[n]}'
+}
 
 if [ "$SKIP_HOTBED" != 1 ] && ! hotbed_can --particles; then
     echo "# NOTE: 'hotbed bench dem --particles N --threads T --steps S' not available yet; hotbed columns are '-'" >&2
@@ -170,22 +180,39 @@ for n in $SIZES; do
     bedfile=$(make_bed "$n")
     echo "# N=$n: timing on $bedfile" >&2
     declare -A L=() Hb=()
-    # Interleaved (LIGGGHTS, then hotbed per integrator, for each P) so that a change in the
-    # machine's load hits both codes alike.
+    # Rounds of both codes back to back on every P, the order swapped each round, so that a
+    # change in the machine's load hits both codes alike.
+    for r in $(seq "$REPEAT"); do
+        for p in $PROCS; do
+            if [ $((r % 2)) = 1 ]; then L[$p,$r]=$(liggghts_rate "$n" "$p" "$bedfile" "$r"); fi
+            for g in $INTEGRATORS; do Hb[$g,$p,$r]=$(hotbed_rate "$n" "$p" "$g" "$r"); done
+            if [ $((r % 2)) = 0 ]; then L[$p,$r]=$(liggghts_rate "$n" "$p" "$bedfile" "$r"); fi
+        done
+    done
+    pairs() { # pairs G P: "hotbed LIGGGHTS" of every round
+        local r; for r in $(seq "$REPEAT"); do echo "${Hb[$1,$2,$r]:--} ${L[$2,$r]:--}"; done
+    }
+    declare -A B=()
     for p in $PROCS; do
-        L[$p]=$(liggghts_rate "$n" "$p" "$bedfile")
-        for g in $INTEGRATORS; do Hb[$g,$p]=$(hotbed_rate "$n" "$p" "$g"); done
+        mapfile -t v < <(for r in $(seq "$REPEAT"); do echo "${L[$p,$r]:--}"; done); B[L,$p]=$(best "${v[@]}")
+        for g in $INTEGRATORS; do
+            mapfile -t v < <(for r in $(seq "$REPEAT"); do echo "${Hb[$g,$p,$r]:--}"; done); B[$g,$p]=$(best "${v[@]}")
+        done
     done
     for g in $INTEGRATORS; do
-        rows+=("$(printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s' "$n" \
-            "${L[1]:--}" "${L[2]:--}" "$(ratio "${L[2]:--}" "${L[1]:--}")" "$g" \
-            "${Hb[$g,1]:--}" "${Hb[$g,2]:--}" "$(ratio "${Hb[$g,2]:--}" "${Hb[$g,1]:--}")" \
-            "$(ratio "${Hb[$g,1]:--}" "${L[1]:--}")" "$(ratio "${Hb[$g,2]:--}" "${L[2]:--}")")")
+        mapfile -t p1 < <(pairs "$g" 1)
+        mapfile -t p2 < <(pairs "$g" 2)
+        rows+=("$(printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s | %18s %18s' "$n" \
+            "${B[L,1]:--}" "${B[L,2]:--}" "$(ratio "${B[L,2]:--}" "${B[L,1]:--}")" "$g" \
+            "${B[$g,1]:--}" "${B[$g,2]:--}" "$(ratio "${B[$g,2]:--}" "${B[$g,1]:--}")" \
+            "$(ratio "${B[$g,1]:--}" "${B[L,1]:--}")" "$(ratio "${B[$g,2]:--}" "${B[L,2]:--}")" \
+            "$(paired "${p1[@]}")" "$(paired "${p2[@]}")")")
     done
-    unset L Hb
+    unset L Hb B
 done
 echo "# $(uptime)" >&2
 echo
-echo "particle-steps/s, best of $REPEAT, $STEPS steps, dt 2.5e-6 s (LIGGGHTS: MPI ranks; hotbed: threads)$( [ "$PIN" = 1 ] && echo ", 1 thread / 1 rank pinned to CPU 0")"
-printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s\n' N "LIGGGHTS 1" "LIGGGHTS 2" "1->2" "hotbed integr." "hotbed 1" "hotbed 2" "1->2" "hb/L 1" "hb/L 2"
+echo "particle-steps/s, best of $REPEAT rounds, $STEPS steps, dt 2.5e-6 s (LIGGGHTS: MPI ranks; hotbed: threads)$( [ "$PIN" = 1 ] && echo ", 1 thread / 1 rank pinned to CPU 0")"
+echo "paired hb/L: median [min-max] over the rounds of each round's own ratio (both codes back to back)"
+printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s | %18s %18s\n' N "LIGGGHTS 1" "LIGGGHTS 2" "1->2" "hotbed integr." "hotbed 1" "hotbed 2" "1->2" "hb/L 1" "hb/L 2" "paired hb/L 1" "paired hb/L 2"
 for row in "${rows[@]}"; do echo "$row"; done
