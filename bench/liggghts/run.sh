@@ -160,11 +160,11 @@ hotbed_rate() {
 }
 
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN{ if (a=="-"||b=="-"||b==0) print "-"; else printf "%.2f", a/b }'; }
-# best A B ...: the largest number ("-" if none is a number).
-best() { printf '%s\n' "$@" | awk '$1 != "-" {if (!n || $1 > b) b = $1; n++} END {if (n) print b; else print "-"}'; }
-# paired "A1 B1" "A2 B2" ...: median [min-max] of the ratios A/B ("-" if no pair has both).
+# best: the largest number of the lines on stdin ("-" if none is a number).
+best() { awk '$1 != "-" {if (!n || $1 > b) b = $1; n++} END {if (n) print b; else print "-"}'; }
+# paired: median [min-max] of the ratios A/B of the lines "A B" on stdin ("-" if no line has both).
 paired() {
-    printf '%s\n' "$@" | awk '$1 != "-" && $2 != "-" && $2 > 0 {r[++n] = $1 / $2}
+    awk '$1 != "-" && $2 != "-" && $2 > 0 {r[++n] = $1 / $2}
         END {if (!n) {print "-"; exit}
              for (i = 1; i <= n; i++) for (j = i + 1; j <= n; j++) if (r[j] < r[i]) {t = r[i]; r[i] = r[j]; r[j] = t}
              m = (n % 2) ? r[(n + 1) / 2] : (r[n / 2] + r[n / 2 + 1]) / 2
@@ -189,24 +189,22 @@ for n in $SIZES; do
             if [ $((r % 2)) = 0 ]; then L[$p,$r]=$(liggghts_rate "$n" "$p" "$bedfile" "$r"); fi
         done
     done
-    pairs() { # pairs G P: "hotbed LIGGGHTS" of every round
-        local r; for r in $(seq "$REPEAT"); do echo "${Hb[$1,$2,$r]:--} ${L[$2,$r]:--}"; done
-    }
+    # One line per round: LIGGGHTS on P ranks (lig_rounds P), hotbed with G on P threads
+    # (hb_rounds G P).
+    lig_rounds() { local r; for r in $(seq "$REPEAT"); do echo "${L[$1,$r]:--}"; done; }
+    hb_rounds() { local r; for r in $(seq "$REPEAT"); do echo "${Hb[$1,$2,$r]:--}"; done; }
+    pair_ratio() { paste -d ' ' <(hb_rounds "$1" "$2") <(lig_rounds "$2") | paired; }
     declare -A B=()
     for p in $PROCS; do
-        mapfile -t v < <(for r in $(seq "$REPEAT"); do echo "${L[$p,$r]:--}"; done); B[L,$p]=$(best "${v[@]}")
-        for g in $INTEGRATORS; do
-            mapfile -t v < <(for r in $(seq "$REPEAT"); do echo "${Hb[$g,$p,$r]:--}"; done); B[$g,$p]=$(best "${v[@]}")
-        done
+        B[L,$p]=$(lig_rounds "$p" | best)
+        for g in $INTEGRATORS; do B[$g,$p]=$(hb_rounds "$g" "$p" | best); done
     done
     for g in $INTEGRATORS; do
-        mapfile -t p1 < <(pairs "$g" 1)
-        mapfile -t p2 < <(pairs "$g" 2)
         rows+=("$(printf '%8s | %12s %12s %6s | %-15s %12s %12s %6s | %7s %7s | %18s %18s' "$n" \
             "${B[L,1]:--}" "${B[L,2]:--}" "$(ratio "${B[L,2]:--}" "${B[L,1]:--}")" "$g" \
             "${B[$g,1]:--}" "${B[$g,2]:--}" "$(ratio "${B[$g,2]:--}" "${B[$g,1]:--}")" \
             "$(ratio "${B[$g,1]:--}" "${B[L,1]:--}")" "$(ratio "${B[$g,2]:--}" "${B[L,2]:--}")" \
-            "$(paired "${p1[@]}")" "$(paired "${p2[@]}")")")
+            "$(pair_ratio "$g" 1)" "$(pair_ratio "$g" 2)")")
     done
     unset L Hb B
 done
