@@ -171,6 +171,12 @@ paired() {
              printf "%.2f [%.2f-%.2f]", m, r[1], r[n]}'
 }
 
+# One line per round of the current size: LIGGGHTS on P ranks (lig_rounds P), hotbed with G on
+# P threads (hb_rounds G P), and their paired ratio (pair_ratio G P).
+lig_rounds() { local r; for r in $(seq "$REPEAT"); do echo "${L[$1,$r]:--}"; done; }
+hb_rounds() { local r; for r in $(seq "$REPEAT"); do echo "${Hb[$1,$2,$r]:--}"; done; }
+pair_ratio() { paste -d ' ' <(hb_rounds "$1" "$2") <(lig_rounds "$2") | paired; }
+
 if [ "$SKIP_HOTBED" != 1 ] && ! hotbed_can --particles; then
     echo "# NOTE: 'hotbed bench dem --particles N --threads T --steps S' not available yet; hotbed columns are '-'" >&2
 fi
@@ -183,17 +189,18 @@ for n in $SIZES; do
     # Rounds of both codes back to back on every P, the order swapped each round, so that a
     # change in the machine's load hits both codes alike.
     for r in $(seq "$REPEAT"); do
+        order="liggghts hotbed"
+        [ $((r % 2)) = 0 ] && order="hotbed liggghts"
         for p in $PROCS; do
-            if [ $((r % 2)) = 1 ]; then L[$p,$r]=$(liggghts_rate "$n" "$p" "$bedfile" "$r"); fi
-            for g in $INTEGRATORS; do Hb[$g,$p,$r]=$(hotbed_rate "$n" "$p" "$g" "$r"); done
-            if [ $((r % 2)) = 0 ]; then L[$p,$r]=$(liggghts_rate "$n" "$p" "$bedfile" "$r"); fi
+            for code in $order; do
+                if [ "$code" = liggghts ]; then
+                    L[$p,$r]=$(liggghts_rate "$n" "$p" "$bedfile" "$r")
+                else
+                    for g in $INTEGRATORS; do Hb[$g,$p,$r]=$(hotbed_rate "$n" "$p" "$g" "$r"); done
+                fi
+            done
         done
     done
-    # One line per round: LIGGGHTS on P ranks (lig_rounds P), hotbed with G on P threads
-    # (hb_rounds G P).
-    lig_rounds() { local r; for r in $(seq "$REPEAT"); do echo "${L[$1,$r]:--}"; done; }
-    hb_rounds() { local r; for r in $(seq "$REPEAT"); do echo "${Hb[$1,$2,$r]:--}"; done; }
-    pair_ratio() { paste -d ' ' <(hb_rounds "$1" "$2") <(lig_rounds "$2") | paired; }
     declare -A B=()
     for p in $PROCS; do
         B[L,$p]=$(lig_rounds "$p" | best)
