@@ -21,8 +21,20 @@ pub fn dem(
     liggghts_data: Option<&std::path::Path>,
     integrator: &str,
     contacts: &str,
+    isa: &str,
 ) -> Result<(), String> {
     use crate::dem::batch::ContactPath;
+    use crate::dem::isa::ForceIsa;
+    let isas: &[ForceIsa] = match isa {
+        "auto" => &[ForceIsa::Auto],
+        "baseline" => &[ForceIsa::Baseline],
+        "both" => &[ForceIsa::Baseline, ForceIsa::Auto],
+        other => {
+            return Err(format!(
+                "--isa: unknown value '{other}' (expected auto, baseline or both)"
+            ))
+        }
+    };
     let paths: &[ContactPath] = match contacts {
         "auto" => &[ContactPath::Auto],
         "scalar" => &[ContactPath::Scalar],
@@ -53,7 +65,7 @@ pub fn dem(
             println!("wrote {} ({} particles)", f.display(), bed.len());
         }
     }
-    crate::dem::bench::print_bench(particles, threads, steps, integrator, paths)
+    crate::dem::bench::print_bench(particles, threads, steps, integrator, paths, isas)
         .map_err(|e| e.to_string())
 }
 

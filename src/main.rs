@@ -146,6 +146,10 @@ enum Bench {
         /// the CPU has no AVX-512) or both (scalar and lanes side by side, same bits).
         #[arg(long, default_value = "auto")]
         contacts: String,
+        /// Force pass instruction set: auto (x86-64-v3 where the CPU has it, the solver's
+        /// default), baseline (the baseline x86-64 copy) or both (side by side, same bits).
+        #[arg(long, default_value = "auto")]
+        isa: String,
     },
     /// A Scene B preset through the coupled path on its prepared bed: FMUs + master, in
     /// process, and the DEM alone with frozen gas fields, side by side, with stage shares.
@@ -361,6 +365,7 @@ fn main() -> ExitCode {
                 liggghts_data,
                 integrator,
                 contacts,
+                isa,
             } => hotbed::bench::dem(
                 &particles,
                 &threads,
@@ -368,6 +373,7 @@ fn main() -> ExitCode {
                 liggghts_data.as_deref(),
                 &integrator,
                 &contacts,
+                &isa,
             ),
             Bench::Coupled {
                 scene,

@@ -4,6 +4,7 @@
 
 use hotbed::dem::batch::ContactPath;
 use hotbed::dem::contact::ContactModel;
+use hotbed::dem::isa::ForceIsa;
 use hotbed::dem::linear_spring::LinearSpringDashpot;
 use hotbed::dem::{DemParams, DemSolver, Kernel, Particles};
 use hotbed::grid::Grid;
@@ -85,6 +86,17 @@ fn run_path(
     mixed: bool,
     path: ContactPath,
 ) -> (Vec<u64>, u64, usize) {
+    run_isa(threads, integrator, mixed, path, ForceIsa::Auto)
+}
+
+/// [`run_path`] with the force pass's compiled copy `isa`.
+fn run_isa(
+    threads: usize,
+    integrator: Integrator,
+    mixed: bool,
+    path: ContactPath,
+    isa: ForceIsa,
+) -> (Vec<u64>, u64, usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -92,6 +104,7 @@ fn run_path(
     pool.install(|| {
         let mut s = solver_mix(integrator, mixed);
         s.set_contact_path(path);
+        s.set_force_isa(isa);
         let mut fewest = usize::MAX;
         for _ in 0..400 {
             s.step().unwrap();
@@ -169,6 +182,37 @@ fn contact_lanes_give_the_scalar_bits() {
             assert!(
                 a == b,
                 "{integrator:?} mixed {mixed}, {threads} threads: lanes and scalar differ"
+            );
+        }
+    }
+}
+
+/// The force pass's x86-64-v3 copy (`hotbed::dem::isa`: AVX2 and FMA enabled, no fused
+/// multiply-add formed) gives the bits of the baseline copy, on both contact paths, both
+/// integrators, two sizes and 2 threads. The default is the v3 copy exactly where the CPU has it.
+#[test]
+fn force_isa_copies_give_the_same_bits() {
+    use hotbed::dem::isa::has_v3;
+    let mut s = solver(Integrator::Euler);
+    assert_eq!(s.force_isa().v3(), has_v3());
+    s.set_force_isa(ForceIsa::Baseline);
+    assert!(!s.force_isa().v3());
+    if !has_v3() {
+        eprintln!("this CPU has no x86-64-v3: both runs take the baseline copy");
+    }
+    for (integrator, mixed, path) in [
+        (Integrator::Euler, false, ContactPath::Scalar),
+        (Integrator::VelocityVerlet, false, ContactPath::Scalar),
+        (Integrator::Euler, true, ContactPath::Scalar),
+        (Integrator::Euler, false, ContactPath::Lanes),
+    ] {
+        for threads in [1, 2] {
+            let (a, builds, _) = run_isa(threads, integrator, mixed, path, ForceIsa::Auto);
+            assert!(builds >= 3, "only {builds} builds");
+            let (b, _, _) = run_isa(threads, integrator, mixed, path, ForceIsa::Baseline);
+            assert!(
+                a == b,
+                "{integrator:?} mixed {mixed} {path:?}, {threads} threads: v3 and baseline differ"
             );
         }
     }

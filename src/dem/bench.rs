@@ -4,6 +4,7 @@
 
 use super::batch::ContactPath;
 use super::bed::{jittered_lattice, load_bed, save_bed, settle_with};
+use super::isa::ForceIsa;
 use super::neighbour::WALL_KEY0;
 use super::particles::Particles;
 use super::solver::DemSolver;
@@ -153,13 +154,14 @@ pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
 }
 
 /// Time `steps` DEM steps (rounded up to whole communication steps) of the settled bed on a
-/// pool of `threads` threads, the contact law by `path` ([`DemSolver::set_contact_path`]).
+/// pool of `threads` threads, the contact law by `path` ([`DemSolver::set_contact_path`]) and the
+/// force pass's compiled copy `isa` ([`DemSolver::set_force_isa`]).
 pub fn bench(
     n_particles_target: usize,
     threads: usize,
     steps: usize,
     integrator: Integrator,
-    path: ContactPath,
+    (path, isa): (ContactPath, ForceIsa),
 ) -> Result<BenchResult, DemError> {
     let (mut scene, p) = bench_bed(n_particles_target)?;
     scene.particles.integrator = integrator;
@@ -170,6 +172,7 @@ pub fn bench(
     pool.install(|| {
         let mut s = DemSolver::new(&scene, p)?;
         s.set_contact_path(path);
+        s.set_force_isa(isa);
         // Whole communication steps of dt_fluid (10 DEM steps), as the FMU takes them.
         let h = scene.time.dt_fluid;
         let sub = s.substeps(h)?;
@@ -314,15 +317,17 @@ pub fn state_hash(p: &Particles) -> u64 {
     h
 }
 
-/// Run the bench for the given sizes, thread counts and contact paths (`scalar` flags, see
-/// [`bench`]) and print a table; the last column is the speed-up over the first row of the size
-/// (threads) or over the scalar row before it (lanes).
+/// Run the bench for the given sizes, thread counts, contact paths and compiled copies (every
+/// path with every copy, see [`bench`]) and print a table; the last column is the speed-up of a
+/// thread count's first row over the size's first row (threads), and of its other rows over its
+/// first (path or copy).
 pub fn print_bench(
     sizes: &[usize],
     threads: &[usize],
     steps: usize,
     integrator: Integrator,
     paths: &[ContactPath],
+    isas: &[ForceIsa],
 ) -> Result<(), DemError> {
     println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps, {integrator:?}");
     println!(
@@ -335,6 +340,16 @@ pub fn print_bench(
         }
     );
     println!(
+        "isa: the force pass compiled for the baseline x86-64 (base) or for x86-64-v3 (v3, AVX2 \
+         and FMA enabled, no multiply-add fused; auto takes it where the CPU has it; this CPU: \
+         {}); the same bits",
+        if super::isa::has_v3() {
+            "has it"
+        } else {
+            "has it not"
+        }
+    );
+    println!(
         "Z: mean coordination number (contacts per particle, each pair counted for both); walls: \
          wall contacts per particle; porosity in the slab 0.2-0.8 of the bed height"
     );
@@ -344,7 +359,7 @@ pub fn print_bench(
          threads (1 = memory-bound)"
     );
     println!(
-        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16} {:>8}",
+        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16} {:>8} {:>4}",
         "particles",
         "threads",
         "time [s]",
@@ -357,25 +372,25 @@ pub fn print_bench(
         "B/p-step",
         "of copy bw",
         "state hash",
-        "contacts"
+        "contacts",
+        "isa"
     );
     for &n in sizes {
         let mut base = None;
         for &t in threads {
-            let mut scalar_rate = None;
-            for &path in paths {
-                let r = bench(n, t, steps, integrator, path)?;
-                let scalar = !path.lanes();
-                let speedup = match (scalar, scalar_rate) {
-                    (false, Some(b)) => Some(r.particle_steps_per_second / b),
-                    _ => base.map(|b: f64| r.particle_steps_per_second / b),
-                };
+            let mut first_rate = None;
+            let configs = paths
+                .iter()
+                .flat_map(|&p| isas.iter().map(move |&i| (p, i)));
+            for (path, isa) in configs {
+                let r = bench(n, t, steps, integrator, (path, isa))?;
+                let speedup = first_rate
+                    .or(base)
+                    .map(|b: f64| r.particle_steps_per_second / b);
                 base.get_or_insert(r.particle_steps_per_second);
-                if scalar {
-                    scalar_rate = Some(r.particle_steps_per_second);
-                }
+                first_rate.get_or_insert(r.particle_steps_per_second);
                 println!(
-                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {:>8} {}",
+                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {:>8} {:>4} {}",
                 r.n_particles,
                 r.threads,
                 r.seconds,
@@ -390,6 +405,7 @@ pub fn print_bench(
                     / r.copy_bandwidth,
                 r.state_hash,
                 path.label(),
+                isa.label(),
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
             }

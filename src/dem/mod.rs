@@ -10,6 +10,8 @@
 //!   run them lane by lane (SIMD) with the same bits.
 //! * [`contact`] (trait) and [`linear_spring`] (Cundall-Strack spring-dashpot with Coulomb sliding;
 //!   attractive normal forces clipped to zero).
+//! * [`isa`]: the force pass compiled for the baseline target and for x86-64-v3 (AVX2, FMA),
+//!   chosen at run time, the same bits.
 //! * [`drag`] (trait, Ergun/Wen-Yu) and [`heat`] (Gunn, exponential-exact temperature step).
 //! * [`coupling`]: the smoothed delta kernel (hat, wall-mirrored), porosity / beta / alpha /
 //!   heat fields, gas -> particle interpolation with the same weights.
@@ -30,6 +32,7 @@ pub mod coupling;
 pub mod deposit;
 pub mod drag;
 pub mod heat;
+pub mod isa;
 pub mod linear_spring;
 pub mod neighbour;
 pub mod particles;

@@ -20,6 +20,7 @@ use super::contact::{ContactInput, ContactLaw, ContactModel};
 use super::coupling::{CouplingFields, GasFields, Kernel, EPS_MIN_CLOSURE};
 use super::drag::{DragModel, FrozenDrag};
 use super::heat::{effective_rate, gunn_nusselt_pr3};
+use super::isa::ForceIsa;
 use super::linear_spring::LinearSpringDashpot;
 use super::neighbour::{NeighbourList, SearchBox, BLOCK, WALL_KEY0};
 use super::particles::Particles;
@@ -32,6 +33,64 @@ use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+
+/// What every job of one colour of the force pass shares.
+struct ForceTask<'a, L> {
+    /// Particle-particle and particle-wall law.
+    laws: [&'a L; 2],
+    p: &'a Particles,
+    params: &'a DemParams,
+    /// The list's entry starts, partners and partner keys.
+    lists: [&'a [u32]; 3],
+    /// Chunk starts.
+    cs: &'a [usize],
+    fin: &'a Finish<'a>,
+    colour: usize,
+    lanes: bool,
+}
+
+impl<L: ContactLaw> ForceTask<'_, L> {
+    /// One job: the contacts of chunk `job.c`, then the particles it completes (see
+    /// [`DemSolver::forces_then_with`]); inlined whole into both compiled copies.
+    #[inline(always)]
+    fn run(&self, mut job: ChunkJob) -> (usize, ChunkOut) {
+        let c = job.c;
+        let [start, js, keys] = self.lists;
+        let mut out = contact_chunk(
+            self.laws,
+            self.p,
+            self.params,
+            start,
+            js,
+            keys,
+            self.cs,
+            &mut job,
+            self.colour,
+            self.lanes,
+        );
+        // The chunks this job completes (module notes).
+        let cs = self.cs;
+        let end = match (self.colour, c) {
+            (0, 0) => cs[1] - cs[0],
+            (0, _) => 0,
+            _ => job.f.len(),
+        };
+        let (escaped, moved) = self.fin.apply(self.p, cs[c], &mut job, end);
+        out.escaped = escaped;
+        out.moved = moved;
+        (c, out)
+    }
+
+    /// [`ForceTask::run`] compiled for x86-64-v3 ([`super::isa`]).
+    ///
+    /// # Safety
+    /// The CPU must have AVX2, FMA, BMI1, BMI2, LZCNT and MOVBE ([`super::isa::has_v3`]).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,movbe")]
+    unsafe fn run_v3(&self, job: ChunkJob) -> (usize, ChunkOut) {
+        self.run(job)
+    }
+}
 
 /// `s` cut into the given disjoint, increasing `[lo, hi)` ranges.
 fn split_ranges<'a, T>(mut s: &'a mut [T], ranges: &[(usize, usize)]) -> Vec<&'a mut [T]> {
@@ -99,6 +158,7 @@ struct Finish<'a> {
 impl Finish<'_> {
     /// Finish the first `count` particles of `job` (global index `lo + k`); the first that left
     /// the box and whether one moved more than skin/2 since the list build.
+    #[inline(always)]
     fn apply(
         &self,
         p: &Particles,
@@ -117,6 +177,7 @@ impl Finish<'_> {
 
     /// MODE 0: forces only; 1: kick by h; 2: kick by h, drift by dt; 3: kick twice by h, drift
     /// by dt.
+    #[inline(always)]
     fn run<const MODE: u8>(
         &self,
         p: &Particles,
@@ -477,6 +538,9 @@ pub struct DemSolver {
     /// and benchmarks).
     #[serde(skip)]
     contact_path: ContactPath,
+    /// Which compiled copy of the force pass runs (the same bits either way).
+    #[serde(skip)]
+    force_isa: ForceIsa,
 }
 
 impl DemSolver {
@@ -549,6 +613,7 @@ impl DemSolver {
             warnings,
             all_fixed,
             contact_path: ContactPath::Auto,
+            force_isa: ForceIsa::Auto,
         };
         s.rebuild();
         Ok(s)
@@ -673,6 +738,7 @@ impl DemSolver {
         let cs: Vec<usize> = self.list.chunk_start.iter().map(|&c| c as usize).collect();
         let m = cs.len() - 1;
         let lanes = self.contact_lanes();
+        let v3 = self.force_isa.v3();
         let mut outs = vec![ChunkOut::default(); m];
         let fin = Finish {
             after,
@@ -715,30 +781,23 @@ impl DemSolver {
                 .collect();
             let (p, params, js, keys) = (&self.particles, &self.params, &list.j, &list.key);
             let fin = &fin;
-            let done = run_jobs(jobs, |mut job| {
-                let c = job.c;
-                let mut out = contact_chunk(
-                    [law, wall_law],
-                    p,
-                    params,
-                    start,
-                    js,
-                    keys,
-                    &cs,
-                    &mut job,
-                    colour,
-                    lanes,
-                );
-                // The chunks this job completes (module notes).
-                let end = match (colour, c) {
-                    (0, 0) => cs[1] - cs[0],
-                    (0, _) => 0,
-                    _ => job.f.len(),
-                };
-                let (escaped, moved) = fin.apply(p, cs[c], &mut job, end);
-                out.escaped = escaped;
-                out.moved = moved;
-                (c, out)
+            let task = ForceTask {
+                laws: [law, wall_law],
+                p,
+                params,
+                lists: [start, js, keys],
+                cs: &cs,
+                fin,
+                colour,
+                lanes,
+            };
+            let done = run_jobs(jobs, |job| {
+                #[cfg(target_arch = "x86_64")]
+                if v3 {
+                    // SAFETY: the CPU has the x86-64-v3 features (ForceIsa::v3 checked them).
+                    return unsafe { task.run_v3(job) };
+                }
+                task.run(job)
             });
             for (c, o) in done {
                 outs[c] = o;
@@ -1218,6 +1277,17 @@ impl DemSolver {
         self.contact_path = path;
     }
 
+    /// Which compiled copy of the force pass runs (default [`ForceIsa::Auto`]: x86-64-v3 where
+    /// the CPU has it, [`super::isa`]); results are the same bits.
+    pub fn set_force_isa(&mut self, isa: ForceIsa) {
+        self.force_isa = isa;
+    }
+
+    /// The force pass's instruction set as set by [`DemSolver::set_force_isa`].
+    pub fn force_isa(&self) -> ForceIsa {
+        self.force_isa
+    }
+
     /// Whether the force pass runs the contact law's lane stages ([`super::batch`]).
     pub fn contact_lanes(&self) -> bool {
         self.contact_path.lanes()
@@ -1241,6 +1311,7 @@ impl DemSolver {
 /// particles. With `lanes` the last two stages are [`lane_stages`] (the law 8 contacts at a
 /// time, same bits). `job.t` collects sum n x F_t; [`Finish`] scales it by the radius.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn contact_chunk<L: ContactLaw>(
     [law, wall_law]: [&L; 2],
     p: &Particles,
