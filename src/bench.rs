@@ -25,36 +25,34 @@ pub fn dem(
 ) -> Result<(), String> {
     use crate::dem::batch::ContactPath;
     use crate::dem::isa::ForceIsa;
-    let isas: &[ForceIsa] = match isa {
-        "auto" => &[ForceIsa::Auto],
-        "baseline" => &[ForceIsa::Baseline],
-        "both" => &[ForceIsa::Baseline, ForceIsa::Auto],
-        other => {
-            return Err(format!(
-                "--isa: unknown value '{other}' (expected auto, baseline or both)"
-            ))
-        }
-    };
-    let paths: &[ContactPath] = match contacts {
-        "auto" => &[ContactPath::Auto],
-        "scalar" => &[ContactPath::Scalar],
-        "lanes" => &[ContactPath::Lanes],
-        "both" => &[ContactPath::Scalar, ContactPath::Lanes],
-        other => {
-            return Err(format!(
-                "--contacts: unknown value '{other}' (expected auto, scalar, lanes or both)"
-            ))
-        }
-    };
-    let integrator = match integrator {
-        "euler" => crate::scene::Integrator::Euler,
-        "velocity_verlet" => crate::scene::Integrator::VelocityVerlet,
-        other => {
-            return Err(format!(
-                "--integrator: unknown integrator '{other}' (expected euler or velocity_verlet)"
-            ))
-        }
-    };
+    use crate::scene::Integrator;
+    let isas = choice::<&[ForceIsa]>(
+        "--isa",
+        isa,
+        &[
+            ("auto", &[ForceIsa::Auto]),
+            ("baseline", &[ForceIsa::Baseline]),
+            ("both", &[ForceIsa::Baseline, ForceIsa::Auto]),
+        ],
+    )?;
+    let paths = choice::<&[ContactPath]>(
+        "--contacts",
+        contacts,
+        &[
+            ("auto", &[ContactPath::Auto]),
+            ("scalar", &[ContactPath::Scalar]),
+            ("lanes", &[ContactPath::Lanes]),
+            ("both", &[ContactPath::Scalar, ContactPath::Lanes]),
+        ],
+    )?;
+    let integrator = choice(
+        "--integrator",
+        integrator,
+        &[
+            ("euler", Integrator::Euler),
+            ("velocity_verlet", Integrator::VelocityVerlet),
+        ],
+    )?;
     if let Some(dir) = liggghts_data {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         for &n in particles {
@@ -67,6 +65,21 @@ pub fn dem(
     }
     crate::dem::bench::print_bench(particles, threads, steps, integrator, paths, isas)
         .map_err(|e| e.to_string())
+}
+
+/// The value of option `flag` named `value` among `choices`, or an error that names the flag, the
+/// value and the choices.
+fn choice<T: Copy>(flag: &str, value: &str, choices: &[(&str, T)]) -> Result<T, String> {
+    match choices.iter().find(|(name, _)| *name == value) {
+        Some(&(_, v)) => Ok(v),
+        None => {
+            let names: Vec<&str> = choices.iter().map(|(name, _)| *name).collect();
+            Err(format!(
+                "{flag}: unknown value '{value}' (expected one of: {})",
+                names.join(", ")
+            ))
+        }
+    }
 }
 
 fn opts(out: &str, in_process: bool, t_end: f64) -> RunOptions {
