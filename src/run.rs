@@ -142,14 +142,16 @@ pub fn make_units(
     out: &Path,
     in_process: bool,
 ) -> Result<Vec<Box<dyn CoSimUnit>>, RunError> {
+    // The bed is built (settled, fluidised) from `scene` as given: its stages checkpoint every
+    // output.checkpoint_interval of wall time (the bed cache keys do not hold the interval).
+    let gas_res = unit_resources(scene, "gas")?;
+    let dem_res = unit_resources(scene, "dem")?;
     // The checkpoint interval is the master's business: kept out of the units' scene (their
     // GUIDs hash it), so a resume with another interval still loads their states.
     let mut unit_scene = scene.clone();
     unit_scene.output.checkpoint_interval = 0.0;
     let scene = &unit_scene;
     let io = |e: std::io::Error| RunError::Io(format!("{}: {e}", out.display()));
-    let gas_res = unit_resources(scene, "gas")?;
-    let dem_res = unit_resources(scene, "dem")?;
     if in_process {
         let stage = |name: &str, extra: &crate::export::Resources| -> Result<PathBuf, RunError> {
             let dir = out.join("inprocess").join(name);
@@ -205,7 +207,16 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
         (None, None) => PathBuf::from(&scene.output.dir),
     };
     std::fs::create_dir_all(&out).map_err(|e| RunError::Io(format!("{}: {e}", out.display())))?;
-    let units = make_units(&scene, &out, opts.in_process)?;
+    // The bed's settling and fluidising checkpoint at the run's interval too (none but the
+    // one a signal writes with --no-checkpoints).
+    let mut with_interval = scene.clone();
+    with_interval.output.checkpoint_interval = if opts.no_checkpoints {
+        0.0
+    } else {
+        opts.checkpoint_interval
+            .unwrap_or(scene.output.checkpoint_interval)
+    };
+    let units = make_units(&with_interval, &out, opts.in_process)?;
     run_units(&scene, units, &out, opts)
 }
 

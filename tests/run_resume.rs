@@ -452,3 +452,55 @@ fn a_write_failure_names_the_file_and_the_rest_is_still_written() {
     let cks = hotbed::checkpoint::list(&d.join("run/checkpoints"));
     assert_eq!(cks.iter().map(|c| c.0).max(), Some(40));
 }
+
+/// The bed preparation of `hotbed run` checkpoints at the run's interval, not only on a signal:
+/// a run killed by SIGKILL while its bed settles leaves the settling's checkpoint in the bed
+/// cache, and the same command goes on from it and finishes.
+#[test]
+fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let cache = d.join("cache");
+    // A checkpoint every millisecond of wall time: the settling writes one at about every step.
+    scene_file(d, 0.0005, 0.001);
+    let run = |c: &mut Command| {
+        c.env("HOTBED_CACHE_DIR", &cache);
+    };
+    let mut cmd = hotbed(d, &["run", "scene.toml", "--out", "run"]);
+    run(&mut cmd);
+    let mut child = cmd.spawn().unwrap();
+    let settling = || {
+        leftovers(&cache, "")
+            .into_iter()
+            .any(|n| n.ends_with(".settling"))
+    };
+    let t0 = std::time::Instant::now();
+    let mut seen = false;
+    while t0.elapsed().as_secs() < 120 {
+        if settling() {
+            seen = true;
+            break;
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(
+        seen,
+        "no settling checkpoint appeared in {} while the bed settled",
+        cache.display()
+    );
+    let mut again = hotbed(d, &["run", "scene.toml", "--out", "run2"]);
+    run(&mut again);
+    let o = again.output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("settling resumed from"), "{err}");
+    assert!(
+        !settling(),
+        "the settling checkpoint is left after the bed was built"
+    );
+}
