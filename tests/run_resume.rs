@@ -472,14 +472,32 @@ fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
     let settling = || {
         leftovers(&cache, "")
             .into_iter()
-            .any(|n| n.ends_with(".settling"))
+            .find(|n| n.ends_with(".settling"))
+            .map(|n| cache.join(n))
+    };
+    let pid = child.id().to_string();
+    let signal = |sig: &str| Command::new("kill").args([sig, &pid]).status().unwrap();
+    // Killed only at a moment when the checkpoint and its hash sidecar match: a kill between
+    // their two renames leaves a pair that a resume rightly refuses (and settles again).
+    let complete = |f: &Path| {
+        let (Ok(state), Ok(sum)) = (
+            std::fs::read(f),
+            std::fs::read_to_string(f.with_extension("settling.fnv64")),
+        ) else {
+            return false;
+        };
+        sum == format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&state))
     };
     let t0 = std::time::Instant::now();
     let mut seen = false;
     while t0.elapsed().as_secs() < 120 {
-        if settling() {
-            seen = true;
-            break;
+        if let Some(f) = settling() {
+            assert!(signal("-STOP").success());
+            if complete(&f) {
+                seen = true;
+                break;
+            }
+            assert!(signal("-CONT").success());
         }
         if child.try_wait().unwrap().is_some() {
             break;
@@ -500,7 +518,7 @@ fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
     assert!(o.status.success(), "{err}");
     assert!(err.contains("settling resumed from"), "{err}");
     assert!(
-        !settling(),
+        settling().is_none(),
         "the settling checkpoint is left after the bed was built"
     );
 }
