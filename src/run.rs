@@ -65,6 +65,14 @@ pub struct RunOptions {
     pub checkpoint_interval: Option<f64>,
 }
 
+impl RunOptions {
+    /// Wall seconds between checkpoints: `--checkpoint-interval`, else the scene's.
+    pub fn interval(&self, scene: &Scene) -> f64 {
+        self.checkpoint_interval
+            .unwrap_or(scene.output.checkpoint_interval)
+    }
+}
+
 /// One row of the time series.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct Row {
@@ -207,14 +215,13 @@ pub fn run_scene(scene: &Scene, opts: &RunOptions) -> Result<Record, RunError> {
         (None, None) => PathBuf::from(&scene.output.dir),
     };
     std::fs::create_dir_all(&out).map_err(|e| RunError::Io(format!("{}: {e}", out.display())))?;
-    // The bed's settling and fluidising checkpoint at the run's interval too (none but the
-    // one a signal writes with --no-checkpoints).
+    // The bed's settling and fluidising checkpoint at the run's interval too (with
+    // --no-checkpoints only when a signal stops them).
     let mut with_interval = scene.clone();
     with_interval.output.checkpoint_interval = if opts.no_checkpoints {
         0.0
     } else {
-        opts.checkpoint_interval
-            .unwrap_or(scene.output.checkpoint_interval)
+        opts.interval(&scene)
     };
     let units = make_units(&with_interval, &out, opts.in_process)?;
     run_units(&scene, units, &out, opts)
@@ -360,9 +367,7 @@ pub fn run_units(
     // Snapshots a resumed run already has.
     snapshot_times.retain(|&ts| ts > time_at(n_first) + 0.5 * h);
     let checkpoints = !opts.no_checkpoints;
-    let interval = opts
-        .checkpoint_interval
-        .unwrap_or(scene.output.checkpoint_interval);
+    let interval = opts.interval(&scene);
     let start = std::time::Instant::now();
     let stages0 = crate::stages::Times::now();
     let cpu0 = cpu_seconds();

@@ -463,12 +463,10 @@ fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
     let cache = d.join("cache");
     // A checkpoint every millisecond of wall time: the settling writes one at about every step.
     scene_file(d, 0.0005, 0.001);
-    let run = |c: &mut Command| {
-        c.env("HOTBED_CACHE_DIR", &cache);
-    };
-    let mut cmd = hotbed(d, &["run", "scene.toml", "--out", "run"]);
-    run(&mut cmd);
-    let mut child = cmd.spawn().unwrap();
+    let mut child = hotbed(d, &["run", "scene.toml", "--out", "run"])
+        .env("HOTBED_CACHE_DIR", &cache)
+        .spawn()
+        .unwrap();
     let settling = || {
         leftovers(&cache, "")
             .into_iter()
@@ -511,9 +509,10 @@ fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
         "no settling checkpoint appeared in {} while the bed settled",
         cache.display()
     );
-    let mut again = hotbed(d, &["run", "scene.toml", "--out", "run2"]);
-    run(&mut again);
-    let o = again.output().unwrap();
+    let o = hotbed(d, &["run", "scene.toml", "--out", "run2"])
+        .env("HOTBED_CACHE_DIR", &cache)
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     assert!(err.contains("settling resumed from"), "{err}");
