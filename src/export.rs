@@ -241,19 +241,17 @@ pub fn bed_key(scene: &Scene) -> String {
 /// A cached bed's bytes if the file and its checksum sidecar agree and it reads as a bed of
 /// the expected particle count; None otherwise (then it is settled again).
 fn cached_bed(file: &Path, sum: &Path) -> Option<Vec<u8>> {
-    let bytes = std::fs::read(file).ok()?;
-    let want = std::fs::read_to_string(sum).ok()?;
-    let got = format!("{:016x}", fmi2_shell::hash::fnv1a64(&bytes));
-    if want.trim() != got {
-        log::warn!(
-            "{}: content hash {got} does not match {} ({}): settling the bed again",
-            file.display(),
-            sum.display(),
-            want.trim()
-        );
+    if !sum.exists() {
         return None;
     }
-    match crate::dem::bed::load_bed(file) {
+    let bytes = match crate::hashed::read(file, sum) {
+        Ok(b) => b,
+        Err(e) => {
+            log::warn!("{e}: settling the bed again");
+            return None;
+        }
+    };
+    match crate::dem::bed::parse_bed(&bytes, &file.display().to_string()) {
         Ok(_) => Some(bytes),
         Err(e) => {
             log::warn!("{e}: settling the bed again");
@@ -347,33 +345,19 @@ fn cached_or_build(
         return Ok((bytes, std::fs::read(&json).ok()));
     }
     let (bed, report) = build()?;
-    let unit = |why: String| ExportError::Unit {
-        unit: "hotbed_dem".into(),
-        why,
-    };
     std::fs::create_dir_all(&dir)
         .map_err(|e| ExportError::Io(format!("{}: {e}", dir.display())))?;
-    // Write then rename (the report and checksum first), so a concurrent reader never sees
-    // half a bed.
+    // The report first, then the bed and its hash (crate::hashed), so that a reader never
+    // sees half a bed and a kill loses no bed that was complete.
     let pid = std::process::id();
-    let tmp = dir.join(format!("{name}.{pid}.tmp"));
-    crate::dem::bed::save_bed(&tmp, &bed).map_err(|e| unit(e.to_string()))?;
-    let bytes =
-        std::fs::read(&tmp).map_err(|e| ExportError::Io(format!("{}: {e}", tmp.display())))?;
+    let bytes = crate::dem::bed::bed_bytes(&bed);
     let io = |f: &Path, e: std::io::Error| ExportError::Io(format!("{}: {e}", f.display()));
     if let Some(r) = &report {
         let jt = dir.join(format!("{name}.json.{pid}.tmp"));
         std::fs::write(&jt, r).map_err(|e| io(&jt, e))?;
         std::fs::rename(&jt, &json).map_err(|e| io(&json, e))?;
     }
-    let sum_tmp = dir.join(format!("{name}.fnv64.{pid}.tmp"));
-    std::fs::write(
-        &sum_tmp,
-        format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&bytes)),
-    )
-    .map_err(|e| io(&sum_tmp, e))?;
-    std::fs::rename(&sum_tmp, &sum).map_err(|e| io(&sum, e))?;
-    std::fs::rename(&tmp, &file).map_err(|e| io(&file, e))?;
+    crate::hashed::write(&file, &sum, &bytes).map_err(ExportError::Io)?;
     Ok((bytes, report))
 }
 

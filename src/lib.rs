@@ -15,6 +15,7 @@ pub mod dem;
 pub mod export;
 pub mod gas;
 pub mod grid;
+pub mod hashed;
 pub mod interface;
 pub mod interrupt;
 pub mod master;

@@ -455,7 +455,10 @@ fn a_write_failure_names_the_file_and_the_rest_is_still_written() {
 
 /// The bed preparation of `hotbed run` checkpoints at the run's interval, not only on a signal:
 /// a run killed by SIGKILL while its bed settles leaves the settling's checkpoint in the bed
-/// cache, and the same command goes on from it and finishes.
+/// cache, and the same command goes on from it and finishes. The kill comes at whatever point
+/// of a checkpoint write the run is in; then the cache is put in the state of a kill between
+/// the write's two renames (new hash sidecar, old state, the new state in its temporary file),
+/// which the resume must finish rather than settle again (`hotbed::hashed`).
 #[test]
 fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
     let tmp = tempfile::tempdir().unwrap();
@@ -473,42 +476,40 @@ fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
             .find(|n| n.ends_with(".settling"))
             .map(|n| cache.join(n))
     };
-    let pid = child.id().to_string();
-    let signal = |sig: &str| Command::new("kill").args([sig, &pid]).status().unwrap();
-    // Killed only at a moment when the checkpoint and its hash sidecar match: a kill between
-    // their two renames leaves a pair that a resume rightly refuses (and settles again).
-    let complete = |f: &Path| {
-        let (Ok(state), Ok(sum)) = (
-            std::fs::read(f),
-            std::fs::read_to_string(f.with_extension("settling.fnv64")),
-        ) else {
-            return false;
-        };
-        sum == format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&state))
-    };
     let t0 = std::time::Instant::now();
-    let mut seen = false;
-    while t0.elapsed().as_secs() < 120 {
-        if let Some(f) = settling() {
-            assert!(signal("-STOP").success());
-            if complete(&f) {
-                seen = true;
-                break;
-            }
-            assert!(signal("-CONT").success());
-        }
+    let mut seen = None;
+    while t0.elapsed().as_secs() < 120 && seen.is_none() {
+        seen = settling();
         if child.try_wait().unwrap().is_some() {
             break;
         }
         std::thread::sleep(Duration::from_millis(2));
     }
+    // A few more checkpoints, then the kill, mid-write or not.
+    std::thread::sleep(Duration::from_millis(30));
     let _ = child.kill();
     let _ = child.wait();
-    assert!(
-        seen,
-        "no settling checkpoint appeared in {} while the bed settled",
-        cache.display()
-    );
+    let Some(f) = seen else {
+        panic!(
+            "no settling checkpoint appeared in {} while the bed settled",
+            cache.display()
+        );
+    };
+    // Finish a write that the kill interrupted, if any, as a resume would, then make the
+    // between-renames state from the (now whole) pair.
+    let sum = f.with_extension("settling.fnv64");
+    let state = hotbed::hashed::read(&f, &sum).expect("a whole checkpoint after the kill");
+    for n in leftovers(&cache, "") {
+        if n.ends_with(".tmp") {
+            std::fs::remove_file(cache.join(n)).unwrap();
+        }
+    }
+    let mut name = f.file_name().unwrap().to_owned();
+    name.push(".4000000.tmp");
+    std::fs::write(cache.join(name), &state).unwrap();
+    let mut old = state.clone();
+    old.truncate(old.len() / 2);
+    std::fs::write(&f, old).unwrap();
     let o = hotbed(d, &["run", "scene.toml", "--out", "run2"])
         .env("HOTBED_CACHE_DIR", &cache)
         .output()
@@ -520,4 +521,9 @@ fn a_run_killed_while_its_bed_settles_resumes_the_settling() {
         settling().is_none(),
         "the settling checkpoint is left after the bed was built"
     );
+    let tmps: Vec<String> = leftovers(&cache, "")
+        .into_iter()
+        .filter(|n| n.ends_with(".tmp"))
+        .collect();
+    assert!(tmps.is_empty(), "temporary files left: {tmps:?}");
 }

@@ -220,17 +220,17 @@ fn settle_key(
 }
 
 fn load_settle(path: &Path, key: &str) -> Option<SettleCheckpoint> {
-    let bytes = std::fs::read(path).ok()?;
     let sum = path.with_extension("settling.fnv64");
-    let want = std::fs::read_to_string(&sum).ok()?;
-    if want.trim() != format!("{:016x}", fmi2_shell::hash::fnv1a64(&bytes)) {
-        eprintln!(
-            "hotbed: {}: content hash does not match {}: settling from the start",
-            path.display(),
-            sum.display()
-        );
+    if !sum.exists() {
         return None;
     }
+    let bytes = match crate::hashed::read(path, &sum) {
+        Ok(b) => b,
+        Err(e) => {
+            eprintln!("hotbed: {e}: settling from the start");
+            return None;
+        }
+    };
     let c: SettleCheckpoint = bincode::deserialize(&bytes).ok()?;
     if c.format != 1 || c.key != key {
         eprintln!(
@@ -254,20 +254,13 @@ fn save_settle(path: &Path, c: &SettleCheckpointRef) -> Result<(), DemError> {
     if let Some(d) = path.parent() {
         std::fs::create_dir_all(d).map_err(|e| err(d, e))?;
     }
-    // The sidecar first, then the state, each written then renamed: a reader sees a pair that
-    // matches or a hash mismatch (then it starts over), never half a state.
-    let pid = std::process::id();
-    let sum = path.with_extension("settling.fnv64");
-    let sum_tmp = path.with_extension(format!("settling.fnv64.{pid}.tmp"));
-    let tmp = path.with_extension(format!("settling.{pid}.tmp"));
-    std::fs::write(&tmp, &bytes).map_err(|e| err(&tmp, e))?;
-    std::fs::write(
-        &sum_tmp,
-        format!("{:016x}\n", fmi2_shell::hash::fnv1a64(&bytes)),
-    )
-    .map_err(|e| err(&sum_tmp, e))?;
-    std::fs::rename(&sum_tmp, &sum).map_err(|e| err(&sum, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| err(path, e))
+    // A kill at any point keeps the last checkpoint whole (see crate::hashed).
+    crate::hashed::write(path, &path.with_extension("settling.fnv64"), &bytes).map_err(|why| {
+        DemError::File {
+            file: path.display().to_string(),
+            why,
+        }
+    })
 }
 
 /// [`settle_with`], checkpointed to `ck` (see [`StageCheckpoints`]): a checkpoint there that
@@ -505,14 +498,25 @@ pub fn save_bed(path: &Path, p: &Particles) -> Result<(), DemError> {
     };
     let f = std::fs::File::create(path).map_err(err)?;
     let mut w = std::io::BufWriter::new(f);
+    write_bed(&mut w, p).map_err(err)?;
+    w.flush().map_err(err)
+}
+
+/// The bytes of the bed file of `p` ([`save_bed`]'s).
+pub fn bed_bytes(p: &Particles) -> Vec<u8> {
+    let mut out = Vec::new();
+    write_bed(&mut out, p).expect("writing into memory cannot fail");
+    out
+}
+
+fn write_bed(w: &mut impl Write, p: &Particles) -> std::io::Result<()> {
     let p = in_id_order(p.clone());
-    writeln!(w, "hotbed-bed 1").map_err(err)?;
-    writeln!(w, "count {}", p.len()).map_err(err)?;
+    writeln!(w, "hotbed-bed 1")?;
+    writeln!(w, "count {}", p.len())?;
     writeln!(
         w,
         "# id x y z vx vy vz wx wy wz diameter density temperature fixed"
-    )
-    .map_err(err)?;
+    )?;
     for i in 0..p.len() {
         let (x, v, o) = (p.x[i], p.v[i], p.w[i]);
         writeln!(
@@ -532,10 +536,9 @@ pub fn save_bed(path: &Path, p: &Particles) -> Result<(), DemError> {
             p.density[i],
             p.temperature[i],
             p.fixed[i] as u8
-        )
-        .map_err(err)?;
+        )?;
     }
-    w.flush().map_err(err)
+    Ok(())
 }
 
 /// Read a bed file written by [`save_bed`].
