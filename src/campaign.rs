@@ -112,6 +112,45 @@ fn work(scene: &Scene) -> f64 {
     n * scene.time.t_end / scene.macro_step()
 }
 
+/// Where each run of the campaign stands, one line each, without running anything: finished,
+/// in progress (its newest checkpoint), or pending with its bed's stage in the bed cache.
+pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
+    runs.iter()
+        .enumerate()
+        .map(|(k, r)| {
+            let mut scene = r.scene.clone();
+            if let Some(t) = opts.t_end {
+                scene.time.t_end = t;
+            }
+            let dir = opts.out.join(&r.name);
+            let planned = crate::run::macro_steps(scene.time.t_end, scene.macro_step());
+            let what = if let Some((done, _, wall)) = finished(&dir) {
+                format!("finished, {done} macro steps in {}", crate::run::hms(wall))
+            } else if let Some((step, at)) =
+                crate::checkpoint::list(&dir.join(crate::checkpoint::DIR))
+                    .into_iter()
+                    .max()
+            {
+                let ago = std::fs::metadata(&at)
+                    .and_then(|m| m.modified())
+                    .ok()
+                    .and_then(|t| t.elapsed().ok())
+                    .map_or(0.0, |d| d.as_secs_f64());
+                format!(
+                    "in progress, checkpoint at macro step {step} of {planned} (t = {:.4} s of \
+                     {} s, written {} ago)",
+                    step as f64 * scene.macro_step(),
+                    scene.time.t_end,
+                    crate::run::hms(ago)
+                )
+            } else {
+                format!("pending; {}", crate::export::bed_status(&scene))
+            };
+            format!("campaign: {}/{} {}: {what}", k + 1, runs.len(), r.name)
+        })
+        .collect()
+}
+
 /// Run (or continue) the campaign. A run that fails is recorded and the campaign goes on; a
 /// signal stops the campaign at once (the run in progress keeps its final checkpoint).
 pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>, RunError> {

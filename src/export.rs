@@ -361,6 +361,56 @@ fn cached_or_build(
     Ok((bytes, report))
 }
 
+/// How long ago `p` was last written, as H:MM:SS.
+fn age(p: &Path) -> String {
+    let secs = std::fs::metadata(p)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .map_or(0.0, |d| d.as_secs_f64());
+    crate::run::hms(secs)
+}
+
+/// Where `scene`'s bed stands in the bed cache, in words (`hotbed campaign --status`): cached,
+/// or which stage (settling, fluidising) has a checkpoint and how far it got.
+pub fn bed_status(scene: &Scene) -> String {
+    if !matches!(scene.particles.bed, crate::scene::Bed::Fill { .. }) {
+        return "bed built by the unit".into();
+    }
+    let dir = bed_cache_dir();
+    let bed_key = bed_key(scene);
+    let settled = dir.join(format!("{bed_key}.dat"));
+    if let Some(p) = scene.preparation.as_ref().filter(|p| p.fluidize) {
+        let key = crate::prepare::prepared_key(scene, p);
+        if dir.join(format!("{key}.prepared.dat")).is_file() {
+            return "bed prepared (cached)".into();
+        }
+        let ck = dir.join(format!("{key}.preparing"));
+        if let Some((step, at)) = crate::checkpoint::list(&ck).into_iter().max() {
+            return format!(
+                "bed settled; fluidising, checkpoint at macro step {step} (t = {:.3} s of bed \
+                 time, written {} ago)",
+                step as f64 * scene.macro_step(),
+                age(&at)
+            );
+        }
+        if settled.is_file() {
+            return "bed settled (cached); fluidising not started".into();
+        }
+    } else if settled.is_file() {
+        return "bed settled (cached)".into();
+    }
+    let ck = dir.join(format!("{bed_key}.settling"));
+    match crate::dem::bed::settling_step(&ck) {
+        Some(step) => format!(
+            "bed settling, checkpoint at step {step} (written {} ago: {})",
+            age(&ck),
+            ck.display()
+        ),
+        None => "bed not settled yet".into(),
+    }
+}
+
 /// The preparation report of `scene`'s pre-fluidised bed, if it has been prepared (read from
 /// the bed cache; see [`crate::prepare`]).
 pub fn preparation_report(scene: &Scene) -> Option<crate::prepare::PrepReport> {

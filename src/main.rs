@@ -98,6 +98,10 @@ enum Command {
         /// Couple the Rust units directly, without the FMI boundary.
         #[arg(long)]
         in_process: bool,
+        /// Print where each run stands (finished, in progress, pending and its bed's stage)
+        /// and run nothing.
+        #[arg(long)]
+        status: bool,
         /// Wall time between checkpoints [s].
         #[arg(long)]
         checkpoint_interval: Option<f64>,
@@ -319,6 +323,7 @@ fn main() -> ExitCode {
             t_end,
             in_process,
             checkpoint_interval,
+            status,
         } => (|| {
             let runs = match what.as_str() {
                 "table4" => {
@@ -339,6 +344,12 @@ fn main() -> ExitCode {
                 checkpoint_interval,
                 quiet: false,
             };
+            if status {
+                for line in hotbed::campaign::status(&runs, &opts) {
+                    println!("{line}");
+                }
+                return Ok(());
+            }
             let states = hotbed::campaign::run(&runs, &opts).map_err(|e| {
                 if let hotbed::run::RunError::Interrupted { signal, .. } = &e {
                     exit_code = 128 + *signal as u8;

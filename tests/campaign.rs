@@ -1,6 +1,7 @@
 //! `hotbed campaign`: killed with SIGKILL in its second run and started again with the same
 //! command, it skips the finished run, resumes the killed one from its checkpoint and runs the
-//! rest; the resumed run's series equals a standalone run's bit for bit.
+//! rest; the resumed run's series equals a standalone run's bit for bit. Between the two,
+//! `--status` reports each run's state without running anything.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -71,6 +72,21 @@ fn a_killed_campaign_continues_without_redoing_finished_runs() {
     assert!(hotbed::campaign::finished(&d.join("camp/tiny1")).is_some());
     assert!(hotbed::campaign::finished(&d.join("camp/tiny2")).is_none());
     let first_mtime = std::fs::metadata(&first).unwrap().modified().unwrap();
+    // `--status` says where each run stands and runs nothing.
+    let o = campaign(d).arg("--status").output().unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{out}");
+    assert!(
+        out.contains("1/3 tiny1: finished, 6000 macro steps in"),
+        "{out}"
+    );
+    assert!(
+        out.contains("2/3 tiny2: in progress, checkpoint at macro step "),
+        "{out}"
+    );
+    assert!(out.contains(" of 6000 (t = "), "{out}");
+    assert!(out.contains("3/3 tiny3: pending; bed "), "{out}");
+    assert!(!d.join("camp/tiny3").exists(), "--status started a run");
     // The same command again.
     let o = campaign(d).output().unwrap();
     let out = String::from_utf8_lossy(&o.stdout);

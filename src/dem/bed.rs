@@ -219,6 +219,21 @@ fn settle_key(
     )
 }
 
+/// The step that the settling checkpoint at `path` holds, read from its head (not the whole
+/// state, which is hundreds of MB for the 1 mm bed); None if there is none.
+pub fn settling_step(path: &Path) -> Option<u64> {
+    /// The leading fields of [`SettleCheckpoint`] (bincode writes fields in order).
+    #[derive(serde::Deserialize)]
+    struct Head {
+        format: u32,
+        _key: String,
+        step: u64,
+    }
+    let f = std::fs::File::open(path).ok()?;
+    let h: Head = bincode::deserialize_from(std::io::BufReader::new(f)).ok()?;
+    (h.format == 1).then_some(h.step)
+}
+
 fn load_settle(path: &Path, key: &str) -> Option<SettleCheckpoint> {
     let sum = path.with_extension("settling.fnv64");
     if !sum.exists() {
