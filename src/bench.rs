@@ -13,19 +13,31 @@ pub fn gas() -> Result<(), String> {
     Ok(())
 }
 
+/// The named choices of `hotbed bench dem` (each as its flag's value).
+pub struct DemChoices<'a> {
+    pub integrator: &'a str,
+    pub contacts: &'a str,
+    pub isa: &'a str,
+    pub tangential: &'a str,
+}
+
 /// `hotbed bench dem`: particle-steps per second on dense settled beds.
 pub fn dem(
     particles: &[usize],
     threads: &[usize],
     steps: usize,
     liggghts_data: Option<&std::path::Path>,
-    integrator: &str,
-    contacts: &str,
-    isa: &str,
+    c: DemChoices,
 ) -> Result<(), String> {
+    let DemChoices {
+        integrator,
+        contacts,
+        isa,
+        tangential,
+    } = c;
     use crate::dem::batch::ContactPath;
     use crate::dem::isa::ForceIsa;
-    use crate::scene::Integrator;
+    use crate::scene::{Integrator, Tangential};
     let isas = choice::<&[ForceIsa]>(
         "--isa",
         isa,
@@ -43,6 +55,15 @@ pub fn dem(
             ("scalar", &[ContactPath::Scalar]),
             ("lanes", &[ContactPath::Lanes]),
             ("both", &[ContactPath::Scalar, ContactPath::Lanes]),
+        ],
+    )?;
+    let tangentials = choice::<&[Tangential]>(
+        "--tangential",
+        tangential,
+        &[
+            ("rescaled", &[Tangential::Rescaled]),
+            ("liggghts_history", &[Tangential::LiggghtsHistory]),
+            ("both", &[Tangential::Rescaled, Tangential::LiggghtsHistory]),
         ],
     )?;
     let integrator = choice(
@@ -63,8 +84,14 @@ pub fn dem(
             println!("wrote {} ({} particles)", f.display(), bed.len());
         }
     }
-    crate::dem::bench::print_bench(particles, threads, steps, integrator, paths, isas)
-        .map_err(|e| e.to_string())
+    crate::dem::bench::print_bench(
+        particles,
+        threads,
+        steps,
+        integrator,
+        (paths, isas, tangentials),
+    )
+    .map_err(|e| e.to_string())
 }
 
 /// The value of option `flag` named `value` among `choices`, or an error that names the flag, the

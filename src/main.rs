@@ -154,6 +154,11 @@ enum Bench {
         /// default), baseline (the baseline x86-64 copy) or both (side by side, same bits).
         #[arg(long, default_value = "auto")]
         isa: String,
+        /// Tangential spring model: rescaled (the seed's, the scene default), liggghts_history
+        /// (LIGGGHTS 3.8's `tangential history`, the model bench/liggghts/run.sh times LIGGGHTS
+        /// with) or both (side by side).
+        #[arg(long, default_value = "rescaled")]
+        tangential: String,
     },
     /// A Scene B preset through the coupled path on its prepared bed: FMUs + master, in
     /// process, and the DEM alone with frozen gas fields, side by side, with stage shares.
@@ -377,14 +382,18 @@ fn main() -> ExitCode {
                 integrator,
                 contacts,
                 isa,
+                tangential,
             } => hotbed::bench::dem(
                 &particles,
                 &threads,
                 steps,
                 liggghts_data.as_deref(),
-                &integrator,
-                &contacts,
-                &isa,
+                hotbed::bench::DemChoices {
+                    integrator: &integrator,
+                    contacts: &contacts,
+                    isa: &isa,
+                    tangential: &tangential,
+                },
             ),
             Bench::Coupled {
                 scene,

@@ -292,6 +292,27 @@ pub enum Integrator {
 }
 
 /// Drag closure for beta.
+/// How the tangential spring of a contact follows the contact plane and meets the Coulomb limit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Tangential {
+    /// The spring is rotated into the current tangent plane keeping its length, and the Coulomb
+    /// limit bounds the whole tangential force, spring and dashpot (MODEL.md section 3).
+    #[default]
+    Rescaled,
+    /// LIGGGHTS 3.8's `tangential history`: the spring is projected onto the tangent plane
+    /// (it shortens as the plane turns), the Coulomb limit bounds the spring force k_t |xi|,
+    /// and the dashpot acts only while the contact sticks. For comparing with LIGGGHTS on the
+    /// same model (`hotbed bench dem --tangential`); not the seed's.
+    LiggghtsHistory,
+}
+
+impl Tangential {
+    fn is_default(&self) -> bool {
+        *self == Tangential::default()
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum DragLaw {
@@ -343,6 +364,10 @@ pub struct Particles {
     pub integrator: Integrator,
     #[serde(default)]
     pub drag: DragLaw,
+    /// The tangential spring's model (`rescaled`, the default, or `liggghts_history`). Left
+    /// out of the scene's TOML when default, so the bed cache keys of existing scenes stay.
+    #[serde(default, skip_serializing_if = "Tangential::is_default")]
+    pub tangential: Tangential,
     /// Verlet skin as a fraction of d.
     #[serde(default = "skin_default")]
     pub skin: f64,

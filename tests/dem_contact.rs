@@ -21,9 +21,13 @@ fn law(e_n: f64, beta_0: f64, friction: f64, clip: bool) -> LinearSpringDashpot 
 }
 
 fn solver(p: Particles, l: LinearSpringDashpot, dt: f64, integ: Integrator) -> DemSolver {
+    solver_model(p, ContactModel::LinearSpringDashpot(l), dt, integ)
+}
+
+fn solver_model(p: Particles, contact: ContactModel, dt: f64, integ: Integrator) -> DemSolver {
     let size = [0.02, 0.02, 0.02];
     let params = DemParams {
-        contact: ContactModel::LinearSpringDashpot(l),
+        contact,
         drag: hotbed::dem::drag::DragModel::ErgunWenYu(hotbed::dem::drag::ErgunWenYu),
         integrator: integ,
         dt,
@@ -214,6 +218,8 @@ fn unequal_spheres_restitution_and_contact_time() {
 /// c < 0.0097 m/s here, hence c = 0.002 m/s. It cannot be exact: at the end of the contact the
 /// clipped F_n -> 0 and the Coulomb limit is reached briefly, and the steps err by O(dt/t_c) = 1 %.
 /// Bound: c'/c within 0.03 of -beta_0, with a sign change and |c'| < |c|.
+/// Both tangential models: against a wall the contact plane never turns, so the LIGGGHTS
+/// history (projected spring, Coulomb on the spring force) must give the same two limits.
 #[test]
 fn oblique_wall_impact() {
     let m = mass();
@@ -221,7 +227,11 @@ fn oblique_wall_impact() {
     let mu = 0.1;
     let e = 0.97;
     let v_n = 1.0;
-    for integ in [Integrator::Euler, Integrator::VelocityVerlet] {
+    use hotbed::scene::Tangential;
+    let cases = [Integrator::Euler, Integrator::VelocityVerlet]
+        .into_iter()
+        .flat_map(|i| [Tangential::Rescaled, Tangential::LiggghtsHistory].map(|t| (i, t)));
+    for (integ, tangential) in cases {
         // Gross sliding.
         let l = law(e, 0.33, mu, true);
         let t_c = {
@@ -233,7 +243,7 @@ fn oblique_wall_impact() {
         let mut p = Particles::default();
         p.push([0.002, 0.01, r + 1e-6], D, RHO_P, 300.0, false);
         p.v[0] = [v_t, 0.0, -v_n];
-        let mut s = solver(p, l, dt, integ);
+        let mut s = solver_model(p, ContactModel::new(tangential, l), dt, integ);
         collide(&mut s);
         let v = s.particles.v[0];
         let w = s.particles.w[0];
@@ -241,7 +251,7 @@ fn oblique_wall_impact() {
         let vt_expect = v_t - mu * (1.0 + e_real) * v_n;
         let rw_expect = 2.5 * mu * (1.0 + e_real) * v_n;
         println!(
-            "{integ:?} sliding: V_t'={:.6} (expect {vt_expect:.6}), R w'={:.6} (expect {rw_expect:.6}), e'={e_real:.5}",
+            "{integ:?} {tangential:?} sliding: V_t'={:.6} (expect {vt_expect:.6}), R w'={:.6} (expect {rw_expect:.6}), e'={e_real:.5}",
             v[0],
             r * w[1]
         );
@@ -256,14 +266,14 @@ fn oblique_wall_impact() {
         let mut p = Particles::default();
         p.push([0.002, 0.01, r + 1e-6], D, RHO_P, 300.0, false);
         p.v[0] = [v_t, 0.0, -v_n];
-        let mut s = solver(p, l, dt, integ);
+        let mut s = solver_model(p, ContactModel::new(tangential, l), dt, integ);
         collide(&mut s);
         let v = s.particles.v[0];
         let w = s.particles.w[0];
         let c0 = v_t;
         let c1 = v[0] - r * w[1];
         println!(
-            "{integ:?} sticking: c'/c = {:.4} (beta_0 = {beta_0})",
+            "{integ:?} {tangential:?} sticking: c'/c = {:.4} (beta_0 = {beta_0})",
             c1 / c0
         );
         assert!(c1 / c0 < 0.0 && c1.abs() < c0.abs());

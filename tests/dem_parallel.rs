@@ -97,14 +97,26 @@ fn run_isa(
     path: ContactPath,
     isa: ForceIsa,
 ) -> (Vec<u64>, u64, usize) {
+    run_with(threads, integrator, mixed, |s| {
+        s.set_contact_path(path);
+        s.set_force_isa(isa);
+    })
+}
+
+/// [`run`] with the solver set up by `setup` first.
+fn run_with(
+    threads: usize,
+    integrator: Integrator,
+    mixed: bool,
+    setup: impl Fn(&mut DemSolver) + Send + Sync,
+) -> (Vec<u64>, u64, usize) {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
         .unwrap();
     pool.install(|| {
         let mut s = solver_mix(integrator, mixed);
-        s.set_contact_path(path);
-        s.set_force_isa(isa);
+        setup(&mut s);
         let mut fewest = usize::MAX;
         for _ in 0..400 {
             s.step().unwrap();
@@ -215,6 +227,47 @@ fn force_isa_copies_give_the_same_bits() {
                 "{integrator:?} mixed {mixed} {path:?}, {threads} threads: v3 and baseline differ"
             );
         }
+    }
+}
+
+/// The LIGGGHTS tangential history law (`particles.tangential = "liggghts_history"`) keeps the
+/// force pass's guarantees: the same bits for 1, 2 and 3 threads and on both contact paths,
+/// through rebuilds, two sizes and both integrators; and it is another law (the state differs
+/// from the rescaled law's after 400 steps with friction 0.3).
+#[test]
+fn the_liggghts_tangential_law_gives_the_same_bits_on_any_thread_count() {
+    use hotbed::dem::liggghts_history::LiggghtsHistory;
+    let liggghts = |path: ContactPath| {
+        move |s: &mut DemSolver| {
+            let l = s.params.contact.spring_dashpot().clone();
+            s.params.contact = ContactModel::LiggghtsHistory(LiggghtsHistory(l));
+            s.set_contact_path(path);
+        }
+    };
+    for (integrator, mixed) in [
+        (Integrator::Euler, false),
+        (Integrator::VelocityVerlet, false),
+        (Integrator::Euler, true),
+    ] {
+        let (a, builds, _) = run_with(1, integrator, mixed, liggghts(ContactPath::Scalar));
+        assert!(builds >= 3, "only {builds} builds");
+        for (threads, path) in [
+            (2, ContactPath::Scalar),
+            (3, ContactPath::Scalar),
+            (1, ContactPath::Lanes),
+            (2, ContactPath::Lanes),
+        ] {
+            let (b, _, _) = run_with(threads, integrator, mixed, liggghts(path));
+            assert!(
+                a == b,
+                "{integrator:?} mixed {mixed}: {threads} threads {path:?} differ"
+            );
+        }
+        let (r, _, _) = run(1, integrator, mixed);
+        assert!(
+            a != r,
+            "{integrator:?} mixed {mixed}: the same state as the rescaled law"
+        );
     }
 }
 

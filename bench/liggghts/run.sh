@@ -18,7 +18,10 @@
 #   SKIP_HOTBED [0]    1: LIGGGHTS only
 #   INTEGRATORS ["velocity_verlet euler"]  hotbed integrators to time, one table row each
 #                      (velocity_verlet is what LIGGGHTS's fix nve/sphere does; euler is the seed's
-#                      scheme and hotbed's default)
+#                      scheme and hotbed's default); an entry INTEGRATOR+TANGENTIAL also sets
+#                      hotbed's tangential model, e.g. velocity_verlet+liggghts_history: the model
+#                      LIGGGHTS runs here (contact.in: tangential history), against hotbed's
+#                      default rescaled spring
 #   HOTBED [cargo run --release --quiet --]   e.g. HOTBED=target/release/hotbed
 #   PIN [0]            1: run the 1-thread / 1-rank timings pinned to CPU 0 (taskset), both codes
 #                      (on a 2-vCPU AMD EPYC VM interleaved pinned and free runs were the same within
@@ -147,15 +150,20 @@ liggghts_rate() {
 hotbed_rate() {
     local n=$1 t=$2 g=$3 r=$4 out row rate
     hotbed_can --particles || { echo "-"; return 0; }
-    local flag=() pin_now
+    local flag=() pin_now tang=""
+    case "$g" in *+*) tang=${g#*+}; g=${g%%+*} ;; esac
     hotbed_can --integrator && flag=(--integrator "$g")
+    if [ -n "$tang" ]; then
+        hotbed_can --tangential || { echo "# hotbed bench dem has no --tangential" >&2; echo "-"; return 0; }
+        flag+=(--tangential "$tang")
+    fi
     pin_now=$(pinned "$t")
     out=$(PIN_NOW="$pin_now" hotbed bench dem --particles "$n" --threads "$t" --steps "$STEPS" "${flag[@]}" 2>&1) \
         || { echo "# hotbed bench dem failed: $out" >&2; echo "-"; return 0; }
     row=$(grep -E '^[[:space:]]*[0-9]+[[:space:]]+[0-9]+[[:space:]]+[0-9.]+[[:space:]]+[0-9.]+([eE][+-]?[0-9]+)?' <<<"$out" | tail -n 1)
     rate=$(awk '{printf "%.0f", $4}' <<<"$row")
     [ -n "$row" ] && [ -n "$rate" ] || { echo "# cannot parse hotbed output: $out" >&2; echo "-"; return 0; }
-    echo "#   hotbed ($g): $row  (run $r, $(uptime | sed 's/.*load/load/'))" >&2
+    echo "#   hotbed ($g${tang:++$tang}): $row  (run $r, $(uptime | sed 's/.*load/load/'))" >&2
     echo "$rate"
 }
 

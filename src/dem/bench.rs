@@ -10,7 +10,7 @@ use super::particles::Particles;
 use super::solver::DemSolver;
 use super::vec3::{norm2, sub};
 use super::DemError;
-use crate::scene::{Integrator, Scene};
+use crate::scene::{Integrator, Scene, Tangential};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -154,17 +154,19 @@ pub fn bench_bed(n_target: usize) -> Result<(Scene, Particles), DemError> {
 }
 
 /// Time `steps` DEM steps (rounded up to whole communication steps) of the settled bed on a
-/// pool of `threads` threads, the contact law by `path` ([`DemSolver::set_contact_path`]) and the
-/// force pass's compiled copy `isa` ([`DemSolver::set_force_isa`]).
+/// pool of `threads` threads, the contact law by `path` ([`DemSolver::set_contact_path`]), the
+/// force pass's compiled copy `isa` ([`DemSolver::set_force_isa`]) and the tangential model
+/// `tangential`.
 pub fn bench(
     n_particles_target: usize,
     threads: usize,
     steps: usize,
     integrator: Integrator,
-    (path, isa): (ContactPath, ForceIsa),
+    (path, isa, tangential): (ContactPath, ForceIsa, Tangential),
 ) -> Result<BenchResult, DemError> {
     let (mut scene, p) = bench_bed(n_particles_target)?;
     scene.particles.integrator = integrator;
+    scene.particles.tangential = tangential;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -317,17 +319,16 @@ pub fn state_hash(p: &Particles) -> u64 {
     h
 }
 
-/// Run the bench for the given sizes, thread counts, contact paths and compiled copies (every
-/// path with every copy, see [`bench`]) and print a table; the last column is the speed-up of a
-/// thread count's first row over the size's first row (threads), and of its other rows over its
-/// first (path or copy).
+/// Run the bench for the given sizes, thread counts, contact paths, compiled copies and
+/// tangential models (every combination, see [`bench`]) and print a table; the last column is
+/// the speed-up of a thread count's first row over the size's first row (threads), and of its
+/// other rows over its first (path, copy or model).
 pub fn print_bench(
     sizes: &[usize],
     threads: &[usize],
     steps: usize,
     integrator: Integrator,
-    paths: &[ContactPath],
-    isas: &[ForceIsa],
+    (paths, isas, tangentials): (&[ContactPath], &[ForceIsa], &[Tangential]),
 ) -> Result<(), DemError> {
     println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps, {integrator:?}");
     println!(
@@ -350,6 +351,11 @@ pub fn print_bench(
         }
     );
     println!(
+        "tangential: the spring rotated keeping its length, Coulomb on the whole force (rescaled, \
+         the seed's and the default) or LIGGGHTS's tangential history (liggghts: projected, \
+         Coulomb on the spring force; the model bench/liggghts/run.sh times LIGGGHTS with)"
+    );
+    println!(
         "Z: mean coordination number (contacts per particle, each pair counted for both); walls: \
          wall contacts per particle; porosity in the slab 0.2-0.8 of the bed height"
     );
@@ -359,7 +365,7 @@ pub fn print_bench(
          threads (1 = memory-bound)"
     );
     println!(
-        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16} {:>8} {:>4}",
+        "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16} {:>8} {:>4} {:>10}",
         "particles",
         "threads",
         "time [s]",
@@ -373,24 +379,26 @@ pub fn print_bench(
         "of copy bw",
         "state hash",
         "contacts",
-        "isa"
+        "isa",
+        "tangential"
     );
     for &n in sizes {
         let mut base = None;
         for &t in threads {
             let mut first_rate = None;
-            let configs = paths
-                .iter()
-                .flat_map(|&p| isas.iter().map(move |&i| (p, i)));
-            for (path, isa) in configs {
-                let r = bench(n, t, steps, integrator, (path, isa))?;
+            let configs = paths.iter().flat_map(|&p| {
+                isas.iter()
+                    .flat_map(move |&i| tangentials.iter().map(move |&g| (p, i, g)))
+            });
+            for (path, isa, tangential) in configs {
+                let r = bench(n, t, steps, integrator, (path, isa, tangential))?;
                 let speedup = first_rate
                     .or(base)
                     .map(|b: f64| r.particle_steps_per_second / b);
                 base.get_or_insert(r.particle_steps_per_second);
                 first_rate.get_or_insert(r.particle_steps_per_second);
                 println!(
-                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {:>8} {:>4} {}",
+                "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {:>8} {:>4} {:>10} {}",
                 r.n_particles,
                 r.threads,
                 r.seconds,
@@ -406,6 +414,10 @@ pub fn print_bench(
                 r.state_hash,
                 path.label(),
                 isa.label(),
+                match tangential {
+                    Tangential::Rescaled => "rescaled",
+                    Tangential::LiggghtsHistory => "liggghts",
+                },
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
             }

@@ -79,12 +79,33 @@ pub trait ContactLaw {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub enum ContactModel {
     LinearSpringDashpot(super::linear_spring::LinearSpringDashpot),
+    /// Appended, so that the saved states of the first variant read as before.
+    LiggghtsHistory(super::liggghts_history::LiggghtsHistory),
 }
 
 impl ContactModel {
-    pub fn contact_time(&self, m_eff: f64) -> f64 {
-        match self {
-            ContactModel::LinearSpringDashpot(l) => l.contact_time(m_eff),
+    /// The law with the spring-dashpot constants `l` and the scene's tangential model.
+    pub fn new(
+        tangential: crate::scene::Tangential,
+        l: super::linear_spring::LinearSpringDashpot,
+    ) -> ContactModel {
+        match tangential {
+            crate::scene::Tangential::Rescaled => ContactModel::LinearSpringDashpot(l),
+            crate::scene::Tangential::LiggghtsHistory => {
+                ContactModel::LiggghtsHistory(super::liggghts_history::LiggghtsHistory(l))
+            }
         }
+    }
+
+    /// The spring-dashpot constants (both laws share them).
+    pub fn spring_dashpot(&self) -> &super::linear_spring::LinearSpringDashpot {
+        match self {
+            ContactModel::LinearSpringDashpot(l) => l,
+            ContactModel::LiggghtsHistory(l) => &l.0,
+        }
+    }
+
+    pub fn contact_time(&self, m_eff: f64) -> f64 {
+        self.spring_dashpot().contact_time(m_eff)
     }
 }

@@ -75,6 +75,17 @@ impl LinearSpringDashpot {
         2.0 * self.gamma_n * (m_eff * self.k_n).sqrt()
     }
 
+    /// F_n = k_n delta + eta_n v_n, clipped at 0 if `clip` \[N\].
+    #[inline(always)]
+    pub fn normal_force(&self, c: &ContactInput, eta_n: f64) -> f64 {
+        let f_n = self.k_n * c.overlap + eta_n * c.v_n;
+        if self.clip && f_n < 0.0 {
+            0.0
+        } else {
+            f_n
+        }
+    }
+
     /// Restitution realised with a clipped normal force (analytic): the force vanishes when
     /// delta'' = 0, i.e. at omega t* = pi - atan2(2 g w, w^2 - g^2) (g = eta/2m, w the damped
     /// frequency), and the separation speed is frozen there: e* = e^{-g t*} |cos w t* - g/w sin w t*|.
@@ -108,10 +119,7 @@ impl ContactLaw for LinearSpringDashpot {
     #[inline(always)]
     fn force_pair(&self, c: &ContactInput, pair: &[f64; 2], xi: &mut V3) -> (f64, V3) {
         let [eta_n, eta_t] = *pair;
-        let mut f_n = self.k_n * c.overlap + eta_n * c.v_n;
-        if self.clip && f_n < 0.0 {
-            f_n = 0.0;
-        }
+        let f_n = self.normal_force(c, eta_n);
         // Rotate the spring into the current tangent plane, keeping its length.
         let xn = dot(*xi, c.n);
         if xn != 0.0 {

@@ -33,6 +33,7 @@ pub mod deposit;
 pub mod drag;
 pub mod heat;
 pub mod isa;
+pub mod liggghts_history;
 pub mod linear_spring;
 pub mod neighbour;
 pub mod particles;

@@ -426,7 +426,8 @@ impl DemParams {
             .map(|p| p[0])
             .fold(sp.diameter, f64::min);
         DemParams {
-            contact: ContactModel::LinearSpringDashpot(
+            contact: ContactModel::new(
+                sp.tangential,
                 LinearSpringDashpot::new(sp.k_n, sp.k_t(), sp.e_n, sp.beta_0, sp.friction)
                     .with_wall_friction(sp.wall_friction_for(sp.friction)),
             ),
@@ -693,10 +694,13 @@ impl DemSolver {
 
     /// Forces, then the integrator's update of each particle in the same pass.
     fn forces_then(&mut self, after: After) -> Result<Option<usize>, DemError> {
-        let ContactModel::LinearSpringDashpot(law) = self.params.contact.clone();
-        let wall_law = law.wall_law();
-        crate::stages::time(Stage::ForcePass, || {
-            self.forces_then_with(&law, &wall_law, after)
+        crate::stages::time(Stage::ForcePass, || match self.params.contact.clone() {
+            ContactModel::LinearSpringDashpot(law) => {
+                self.forces_then_with(&law, &law.wall_law(), after)
+            }
+            ContactModel::LiggghtsHistory(law) => {
+                self.forces_then_with(&law, &law.wall_law(), after)
+            }
         })
     }
 

@@ -377,7 +377,8 @@ impl Unit for DemUnit {
         c.inputs.k_f = k_f;
         c.inputs.cp = cp;
         let mut params = c.solver.params.clone();
-        params.contact = ContactModel::LinearSpringDashpot(
+        params.contact = ContactModel::new(
+            self.scene.particles.tangential,
             LinearSpringDashpot::new(k_n, k_t, e_n, beta_0, friction)
                 .with_wall_friction(self.scene.particles.wall_friction_for(friction)),
         );
