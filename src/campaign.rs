@@ -131,17 +131,12 @@ pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
                     .into_iter()
                     .max()
             {
-                let ago = std::fs::metadata(&at)
-                    .and_then(|m| m.modified())
-                    .ok()
-                    .and_then(|t| t.elapsed().ok())
-                    .map_or(0.0, |d| d.as_secs_f64());
                 format!(
                     "in progress, checkpoint at macro step {step} of {planned} (t = {:.4} s of \
                      {} s, written {} ago)",
                     step as f64 * scene.macro_step(),
                     scene.time.t_end,
-                    crate::run::hms(ago)
+                    crate::run::age(&at)
                 )
             } else {
                 format!("pending; {}", crate::export::bed_status(&scene))

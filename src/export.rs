@@ -361,16 +361,6 @@ fn cached_or_build(
     Ok((bytes, report))
 }
 
-/// How long ago `p` was last written, as H:MM:SS.
-fn age(p: &Path) -> String {
-    let secs = std::fs::metadata(p)
-        .and_then(|m| m.modified())
-        .ok()
-        .and_then(|t| t.elapsed().ok())
-        .map_or(0.0, |d| d.as_secs_f64());
-    crate::run::hms(secs)
-}
-
 /// Where `scene`'s bed stands in the bed cache, in words (`hotbed campaign --status`): cached,
 /// or which stage (settling, fluidising) has a checkpoint and how far it got.
 pub fn bed_status(scene: &Scene) -> String {
@@ -391,7 +381,7 @@ pub fn bed_status(scene: &Scene) -> String {
                 "bed settled; fluidising, checkpoint at macro step {step} (t = {:.3} s of bed \
                  time, written {} ago)",
                 step as f64 * scene.macro_step(),
-                age(&at)
+                crate::run::age(&at)
             );
         }
         if settled.is_file() {
@@ -404,7 +394,7 @@ pub fn bed_status(scene: &Scene) -> String {
     match crate::dem::bed::settling_step(&ck) {
         Some(step) => format!(
             "bed settling, checkpoint at step {step} (written {} ago: {})",
-            age(&ck),
+            crate::run::age(&ck),
             ck.display()
         ),
         None => "bed not settled yet".into(),

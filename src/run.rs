@@ -802,6 +802,16 @@ pub fn hms(s: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
 }
 
+/// How long ago `p` was last written, as H:MM:SS (0:00:00 if that cannot be told).
+pub fn age(p: &std::path::Path) -> String {
+    let secs = std::fs::metadata(p)
+        .and_then(|m| m.modified())
+        .ok()
+        .and_then(|t| t.elapsed().ok())
+        .map_or(0.0, |d| d.as_secs_f64());
+    hms(secs)
+}
+
 /// Reads the scalars and fields the run records.
 struct Probe {
     grid: Grid,
