@@ -112,16 +112,22 @@ fn work(scene: &Scene) -> f64 {
     n * scene.time.t_end / scene.macro_step()
 }
 
+/// The scene a campaign runs for `r`: its own, with `--t-end` where given.
+fn scene_of(r: &CampaignRun, opts: &CampaignOptions) -> Scene {
+    let mut s = r.scene.clone();
+    if let Some(t) = opts.t_end {
+        s.time.t_end = t;
+    }
+    s
+}
+
 /// Where each run of the campaign stands, one line each, without running anything: finished,
 /// in progress (its newest checkpoint), or pending with its bed's stage in the bed cache.
 pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
     runs.iter()
         .enumerate()
         .map(|(k, r)| {
-            let mut scene = r.scene.clone();
-            if let Some(t) = opts.t_end {
-                scene.time.t_end = t;
-            }
+            let scene = scene_of(r, opts);
             let dir = opts.out.join(&r.name);
             let planned = crate::run::macro_steps(scene.time.t_end, scene.macro_step());
             let what = if let Some((done, _, wall)) = finished(&dir) {
@@ -162,16 +168,7 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
             message: None,
         })
         .collect();
-    let scenes: Vec<Scene> = runs
-        .iter()
-        .map(|r| {
-            let mut s = r.scene.clone();
-            if let Some(t) = opts.t_end {
-                s.time.t_end = t;
-            }
-            s
-        })
-        .collect();
+    let scenes: Vec<Scene> = runs.iter().map(|r| scene_of(r, opts)).collect();
     let total_work: f64 = scenes.iter().map(work).sum();
     let mut done_work = 0.0;
     // Work and wall time of the runs stepped in this invocation, for the ETA.

@@ -238,6 +238,28 @@ pub fn bed_key(scene: &Scene) -> String {
     format!("{:032x}", h.finish())
 }
 
+/// The file names in the bed cache of a scene's bed stages: the settled bed and its settling
+/// checkpoint, and, for a pre-fluidised bed, the prepared bed and its fluidising checkpoint.
+struct BedFiles {
+    settled: String,
+    settling: String,
+    /// (prepared bed, fluidising checkpoint folder).
+    prepared: Option<(String, String)>,
+}
+
+fn bed_files(scene: &Scene) -> BedFiles {
+    let bed_key = bed_key(scene);
+    let prepared = scene.preparation.as_ref().filter(|p| p.fluidize).map(|p| {
+        let key = crate::prepare::prepared_key(scene, p);
+        (format!("{key}.prepared.dat"), format!("{key}.preparing"))
+    });
+    BedFiles {
+        settled: format!("{bed_key}.dat"),
+        settling: format!("{bed_key}.settling"),
+        prepared,
+    }
+}
+
 /// A cached bed's bytes if the file and its checksum sidecar agree and it reads as a bed of
 /// the expected particle count; None otherwise (then it is settled again).
 fn cached_bed(file: &Path, sum: &Path) -> Option<Vec<u8>> {
@@ -295,26 +317,28 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
         },
         stop_after: None,
     };
-    let bed_key = bed_key(scene);
-    let settled = cached_or_build(&format!("{bed_key}.dat"), || {
-        let ck = stage(format!("{bed_key}.settling"));
+    let files = bed_files(scene);
+    let settled = cached_or_build(&files.settled, || {
+        let ck = stage(files.settling.clone());
         let bed = crate::dem::bed::build_bed_resumable(scene, None, Some(&ck))
             .map_err(|e| unit(e.to_string()))?;
         Ok((bed, None))
     })?;
-    let Some(p) = scene.preparation.as_ref().filter(|p| p.fluidize) else {
+    let (Some(p), Some((prepared, preparing))) = (
+        scene.preparation.as_ref().filter(|p| p.fluidize),
+        files.prepared,
+    ) else {
         return Ok(vec![(crate::dem::BED_RESOURCE.to_string(), settled.0)]);
     };
     // The pre-fluidised bed, from the settled one.
-    let key = crate::prepare::prepared_key(scene, p);
-    let (bytes, report) = cached_or_build(&format!("{key}.prepared.dat"), || {
+    let (bytes, report) = cached_or_build(&prepared, || {
         let settled_bed = crate::dem::bed::parse_bed(&settled.0, "settled bed")
             .map_err(|e| unit(e.to_string()))?;
         eprintln!(
             "hotbed: preparing `{}`: fluidising the settled bed at the background flow (nozzles closed)",
             scene.name
         );
-        let ck = stage(format!("{key}.preparing"));
+        let ck = stage(preparing);
         let (bed, report) =
             crate::prepare::prepare_resumable(scene, p, &settled_bed, Some(&ck)).map_err(unit)?;
         eprintln!(
@@ -368,14 +392,13 @@ pub fn bed_status(scene: &Scene) -> String {
         return "bed built by the unit".into();
     }
     let dir = bed_cache_dir();
-    let bed_key = bed_key(scene);
-    let settled = dir.join(format!("{bed_key}.dat"));
-    if let Some(p) = scene.preparation.as_ref().filter(|p| p.fluidize) {
-        let key = crate::prepare::prepared_key(scene, p);
-        if dir.join(format!("{key}.prepared.dat")).is_file() {
+    let files = bed_files(scene);
+    let settled = dir.join(&files.settled);
+    if let Some((prepared, preparing)) = &files.prepared {
+        if dir.join(prepared).is_file() {
             return "bed prepared (cached)".into();
         }
-        let ck = dir.join(format!("{key}.preparing"));
+        let ck = dir.join(preparing);
         if let Some((step, at)) = crate::checkpoint::list(&ck).into_iter().max() {
             return format!(
                 "bed settled; fluidising, checkpoint at macro step {step} (t = {:.3} s of bed \
@@ -390,7 +413,7 @@ pub fn bed_status(scene: &Scene) -> String {
     } else if settled.is_file() {
         return "bed settled (cached)".into();
     }
-    let ck = dir.join(format!("{bed_key}.settling"));
+    let ck = dir.join(&files.settling);
     match crate::dem::bed::settling_step(&ck) {
         Some(step) => format!(
             "bed settling, checkpoint at step {step} (written {} ago: {})",
@@ -404,11 +427,8 @@ pub fn bed_status(scene: &Scene) -> String {
 /// The preparation report of `scene`'s pre-fluidised bed, if it has been prepared (read from
 /// the bed cache; see [`crate::prepare`]).
 pub fn preparation_report(scene: &Scene) -> Option<crate::prepare::PrepReport> {
-    let p = scene.preparation.as_ref().filter(|p| p.fluidize)?;
-    let name = format!(
-        "{}.prepared.dat.json",
-        crate::prepare::prepared_key(scene, p)
-    );
-    let bytes = std::fs::read(bed_cache_dir().join(name)).ok()?;
+    let (prepared, _) = bed_files(scene).prepared?;
+    // The report beside the prepared bed (cached_or_build's `<name>.json`).
+    let bytes = std::fs::read(bed_cache_dir().join(format!("{prepared}.json"))).ok()?;
     serde_json::from_slice(&bytes).ok()
 }
