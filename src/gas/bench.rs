@@ -6,7 +6,8 @@ use std::time::Instant;
 
 /// A bubble-bed scene (seed Section 5, d = 2 mm column): 0.21 x 0.015 x 0.6 m, 30 x 2 x 80,
 /// background air 1.1 m/s at 300 K from the bottom, a 1.4 cm central nozzle with a 45 m/s jet
-/// at 900 K, pressure outlet at the top, free-slip side walls.
+/// at 900 K, pressure outlet at the top, free-slip side walls; no particle bed (see
+/// [`fixed_bed`]).
 pub fn bubble_scene(dt: f64, cells: [usize; 3], size: [f64; 3]) -> Scene {
     let text = format!(
         r#"
@@ -50,9 +51,13 @@ temperature = 300
 e_n = 0.97
 beta_0 = 0.33
 k_n = 10000
+# The gas solver sees the particles only through the coupling fields (`fixed_bed`): one
+# sphere keeps the scene valid on any grid (a 0.3 m fill of the 0.64 m cube would be 1.8e7).
 [particles.bed]
-kind = "fill"
-height = 0.3
+kind = "cubic_lattice"
+count = [1, 1, 1]
+spacing = 0.002
+origin = [0.1, 0.005, 0.3]
 "#,
         lx = size[0],
         ly = size[1],
@@ -188,5 +193,24 @@ pub fn bench(steps: usize, stability: bool) {
             println!("  dt = {dt:.3e} s over 0.02 s: {v}");
         }
         println!("largest stable fluid step on 30x2x80 with the 45 m/s, 900 K jet: {best:.3e} s");
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Both grids of `hotbed bench gas` make a valid scene and a solver (the 64^3 cube once
+    /// failed the scene's memory check with a 0.3 m particle fill it never uses).
+    #[test]
+    fn bench_scenes_are_valid_on_both_grids() {
+        for (cells, size) in [
+            ([30, 2, 80], [0.21, 0.015, 0.6]),
+            ([64, 64, 64], [0.64, 0.64, 0.64]),
+        ] {
+            let scene = bubble_scene(2.5e-5, cells, size);
+            let gas = GasSolver::new(&scene).expect("solver");
+            assert_eq!(gas.grid().cells(), cells.iter().product::<usize>());
+        }
     }
 }
