@@ -162,8 +162,75 @@ pub fn bench(
     threads: usize,
     steps: usize,
     integrator: Integrator,
-    (path, isa, tangential): (ContactPath, ForceIsa, Tangential),
+    config: (ContactPath, ForceIsa, Tangential),
 ) -> Result<BenchResult, DemError> {
+    bench_synced(n_particles_target, threads, steps, integrator, config, None)
+}
+
+/// What `t` threads could reach at most on this host: `t` independent 1-thread solvers of the
+/// same bed at once (each its own pool and copy of the particles, their timed steps started
+/// together); their particle-steps/s summed is the ceiling. Nothing is shared between them, so
+/// what the sum misses of `t` times one solver alone is the host's (shared cores, caches,
+/// memory, a hypervisor), and what a `t`-thread run misses of the sum is the solver's own.
+pub fn independent_ceiling(
+    n_particles_target: usize,
+    t: usize,
+    steps: usize,
+    integrator: Integrator,
+    config: (ContactPath, ForceIsa, Tangential),
+) -> Result<Vec<BenchResult>, DemError> {
+    let start = std::sync::Barrier::new(t);
+    let runs: Vec<Result<BenchResult, DemError>> = std::thread::scope(|sc| {
+        let hs: Vec<_> = (0..t)
+            .map(|_| {
+                let start = &start;
+                sc.spawn(move || {
+                    bench_synced(
+                        n_particles_target,
+                        1,
+                        steps,
+                        integrator,
+                        config,
+                        Some(start),
+                    )
+                })
+            })
+            .collect();
+        hs.into_iter()
+            .map(|h| {
+                h.join()
+                    .unwrap_or_else(|_| Err(DemError::Setup("a bench thread panicked".into())))
+            })
+            .collect()
+    });
+    runs.into_iter().collect()
+}
+
+/// [`bench`], the timed steps started once every thread waiting on `start` is ready.
+fn bench_synced(
+    n_particles_target: usize,
+    threads: usize,
+    steps: usize,
+    integrator: Integrator,
+    (path, isa, tangential): (ContactPath, ForceIsa, Tangential),
+    start: Option<&std::sync::Barrier>,
+) -> Result<BenchResult, DemError> {
+    // Waits once, at the latest when dropped: a thread that fails before its timed steps
+    // still releases the others.
+    struct WaitOnce<'a>(Option<&'a std::sync::Barrier>);
+    impl WaitOnce<'_> {
+        fn wait(&mut self) {
+            if let Some(b) = self.0.take() {
+                b.wait();
+            }
+        }
+    }
+    impl Drop for WaitOnce<'_> {
+        fn drop(&mut self) {
+            self.wait();
+        }
+    }
+    let mut start = WaitOnce(start);
     let (mut scene, p) = bench_bed(n_particles_target)?;
     scene.particles.integrator = integrator;
     scene.particles.tangential = tangential;
@@ -185,6 +252,7 @@ pub fn bench(
         let b0 = s.list.builds;
         let macro_steps = steps.div_ceil(sub);
         let steps = macro_steps * sub;
+        start.wait();
         let t0 = std::time::Instant::now();
         for _ in 0..macro_steps {
             s.advance(h, None)?;
@@ -386,6 +454,7 @@ pub fn print_bench(
         let mut base = None;
         for &t in threads {
             let mut first_rate = None;
+            let mut first = None;
             let configs = paths.iter().flat_map(|&p| {
                 isas.iter()
                     .flat_map(move |&i| tangentials.iter().map(move |&g| (p, i, g)))
@@ -397,6 +466,7 @@ pub fn print_bench(
                     .map(|b: f64| r.particle_steps_per_second / b);
                 base.get_or_insert(r.particle_steps_per_second);
                 first_rate.get_or_insert(r.particle_steps_per_second);
+                first.get_or_insert((r.particle_steps_per_second, (path, isa, tangential)));
                 println!(
                 "{:>9} {:>7} {:>9.3} {:>11.4e} {:>10.0} {:>6.2} {:>6.3} {:>9.4} {:>8} {:>9.0} {:>10.1}% {:016x} {:>8} {:>4} {:>10} {}",
                 r.n_particles,
@@ -420,6 +490,23 @@ pub fn print_bench(
                 },
                 speedup.map(|s| format!("x{s:.2}")).unwrap_or_default()
             );
+            }
+            // The distance to this host's limit for t threads, as a printed number.
+            if let (true, Some((rate, config))) = (t > 1, first) {
+                let ceiling: f64 = independent_ceiling(n, t, steps, integrator, config)?
+                    .iter()
+                    .map(|r| r.particle_steps_per_second)
+                    .sum();
+                println!(
+                    "{:>9} {t:>7} independent 1-thread solvers at once (the host's ceiling for \
+                     {t}-way work): {ceiling:.4e} p-steps/s together{}; {t} threads reach {:.1} % \
+                     of it",
+                    "",
+                    base.filter(|_| threads.first() == Some(&1))
+                        .map(|b| format!(", x{:.2} of 1 thread alone", ceiling / b))
+                        .unwrap_or_default(),
+                    100.0 * rate / ceiling
+                );
             }
         }
     }
@@ -462,4 +549,30 @@ pub fn write_liggghts_data(path: &Path, p: &Particles, size: [f64; 3]) -> Result
         .map_err(err)?;
     }
     w.flush().map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The ceiling's solvers do the bench's own work: each of the independent 1-thread runs
+    /// ends in the state of a 2-thread run of the same bed (same hash, bit for bit), so their
+    /// summed speed is a like-for-like ceiling for it.
+    #[test]
+    fn independent_solvers_do_the_benchs_work() {
+        let config = (ContactPath::Auto, ForceIsa::Auto, Tangential::Rescaled);
+        let (n, steps) = (600, 40);
+        let one = bench(n, 2, steps, Integrator::VelocityVerlet, config).expect("bench");
+        let runs =
+            independent_ceiling(n, 2, steps, Integrator::VelocityVerlet, config).expect("ceiling");
+        assert_eq!(runs.len(), 2);
+        for r in &runs {
+            assert_eq!(
+                (r.n_particles, r.steps, r.threads),
+                (one.n_particles, one.steps, 1)
+            );
+            assert_eq!(r.state_hash, one.state_hash);
+            assert!(r.particle_steps_per_second > 0.0);
+        }
+    }
 }
