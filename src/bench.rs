@@ -19,6 +19,9 @@ pub struct DemChoices<'a> {
     pub contacts: &'a str,
     pub isa: &'a str,
     pub tangential: &'a str,
+    /// Print the host's ceiling for each thread count above 1 (see
+    /// [`crate::dem::bench::independent_ceiling`]).
+    pub ceiling: bool,
 }
 
 /// `hotbed bench dem`: particle-steps per second on dense settled beds.
@@ -34,6 +37,7 @@ pub fn dem(
         contacts,
         isa,
         tangential,
+        ceiling,
     } = c;
     use crate::dem::batch::ContactPath;
     use crate::dem::isa::ForceIsa;
@@ -90,6 +94,7 @@ pub fn dem(
         steps,
         integrator,
         (paths, isas, tangentials),
+        ceiling,
     )
     .map_err(|e| e.to_string())
 }

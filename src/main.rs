@@ -159,6 +159,10 @@ enum Bench {
         /// with) or both (side by side).
         #[arg(long, default_value = "rescaled")]
         tangential: String,
+        /// Leave out the host's ceiling for each thread count above 1 (that many independent
+        /// 1-thread solvers at once, one more run per size and thread count).
+        #[arg(long)]
+        no_ceiling: bool,
     },
     /// A Scene B preset through the coupled path on its prepared bed: FMUs + master, in
     /// process, and the DEM alone with frozen gas fields, side by side, with stage shares.
@@ -383,6 +387,7 @@ fn main() -> ExitCode {
                 contacts,
                 isa,
                 tangential,
+                no_ceiling,
             } => hotbed::bench::dem(
                 &particles,
                 &threads,
@@ -393,6 +398,7 @@ fn main() -> ExitCode {
                     contacts: &contacts,
                     isa: &isa,
                     tangential: &tangential,
+                    ceiling: !no_ceiling,
                 },
             ),
             Bench::Coupled {

@@ -153,6 +153,8 @@ hotbed_rate() {
     local flag=() pin_now tang=""
     case "$g" in *+*) tang=${g#*+}; g=${g%%+*} ;; esac
     hotbed_can --integrator && flag=(--integrator "$g")
+    # This script times its own peer: no host-ceiling run beside each 2-thread one.
+    hotbed_can --no-ceiling && flag+=(--no-ceiling)
     if [ -n "$tang" ]; then
         hotbed_can --tangential || { echo "# hotbed bench dem has no --tangential" >&2; echo "-"; return 0; }
         flag+=(--tangential "$tang")

@@ -397,6 +397,7 @@ pub fn print_bench(
     steps: usize,
     integrator: Integrator,
     (paths, isas, tangentials): (&[ContactPath], &[ForceIsa], &[Tangential]),
+    ceiling: bool,
 ) -> Result<(), DemError> {
     println!("DEM bench: 2 mm glass, settled bed, dt 2.5e-6 s, {steps} steps, {integrator:?}");
     println!(
@@ -432,6 +433,12 @@ pub fn print_bench(
          of copy bw: that traffic at the measured speed over the memory copy bandwidth of the same \
          threads (1 = memory-bound)"
     );
+    if ceiling && threads.iter().any(|&t| t > 1) {
+        println!(
+            "ceiling: below each thread count above 1, that many independent 1-thread solvers of \
+             the bed at once (nothing shared): what this host gives that many threads at most"
+        );
+    }
     println!(
         "{:>9} {:>7} {:>9} {:>11} {:>10} {:>6} {:>6} {:>9} {:>8} {:>9} {:>11} {:>16} {:>8} {:>4} {:>10}",
         "particles",
@@ -492,7 +499,7 @@ pub fn print_bench(
             );
             }
             // The distance to this host's limit for t threads, as a printed number.
-            if let (true, Some((rate, config))) = (t > 1, first) {
+            if let (true, Some((rate, config))) = (ceiling && t > 1, first) {
                 let ceiling: f64 = independent_ceiling(n, t, steps, integrator, config)?
                     .iter()
                     .map(|r| r.particle_steps_per_second)
