@@ -291,7 +291,6 @@ pub enum Integrator {
     VelocityVerlet,
 }
 
-/// Drag closure for beta.
 /// How the tangential spring of a contact follows the contact plane and meets the Coulomb limit.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
@@ -313,6 +312,7 @@ impl Tangential {
     }
 }
 
+/// Drag closure for beta.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum DragLaw {

@@ -236,11 +236,10 @@ fn force_isa_copies_give_the_same_bits() {
 /// from the rescaled law's after 400 steps with friction 0.3).
 #[test]
 fn the_liggghts_tangential_law_gives_the_same_bits_on_any_thread_count() {
-    use hotbed::dem::liggghts_history::LiggghtsHistory;
     let liggghts = |path: ContactPath| {
         move |s: &mut DemSolver| {
             let l = s.params.contact.spring_dashpot().clone();
-            s.params.contact = ContactModel::LiggghtsHistory(LiggghtsHistory(l));
+            s.params.contact = ContactModel::new(hotbed::scene::Tangential::LiggghtsHistory, l);
             s.set_contact_path(path);
         }
     };

@@ -23,6 +23,20 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LiggghtsHistory(pub LinearSpringDashpot);
 
+impl LiggghtsHistory {
+    /// What both outcomes start from: F_n, the trial spring xi + v_t dt projected onto the
+    /// tangent plane, the Coulomb limit mu_f |F_n| and the spring force squared (k_t |xi|)^2.
+    #[inline(always)]
+    fn trial(&self, c: &ContactInput, pair: &[f64; 2], xi: V3) -> (f64, V3, f64, f64) {
+        let l = &self.0;
+        let f_n = l.normal_force(c, pair[0]);
+        let s = axpy(xi, c.dt, c.v_t);
+        let s = axpy(s, -dot(s, c.n), c.n);
+        let limit = l.friction * f_n.abs();
+        (f_n, s, limit, l.k_t * l.k_t * norm2(s))
+    }
+}
+
 impl ContactLaw for LiggghtsHistory {
     type Pair = [f64; 2];
     fn wall_law(&self) -> Self {
@@ -36,12 +50,8 @@ impl ContactLaw for LiggghtsHistory {
     #[inline(always)]
     fn force_pair(&self, c: &ContactInput, pair: &[f64; 2], xi: &mut V3) -> (f64, V3) {
         let l = &self.0;
-        let [eta_n, eta_t] = *pair;
-        let f_n = l.normal_force(c, eta_n);
-        let s = axpy(*xi, c.dt, c.v_t);
-        let s = axpy(s, -dot(s, c.n), c.n);
-        let limit = l.friction * f_n.abs();
-        let spring2 = l.k_t * l.k_t * norm2(s);
+        let eta_t = pair[1];
+        let (f_n, s, limit, spring2) = self.trial(c, pair, *xi);
         if spring2 > limit * limit {
             // Gross sliding: the Coulomb force along the spring, the spring at the limit.
             let ratio = limit / spring2.sqrt();
@@ -58,12 +68,8 @@ impl ContactLaw for LiggghtsHistory {
     #[inline(always)]
     fn force_lane(&self, c: &ContactInput, pair: &[f64; 2], xi: V3) -> (f64, V3, V3) {
         let l = &self.0;
-        let [eta_n, eta_t] = *pair;
-        let f_n = l.normal_force(c, eta_n);
-        let s = axpy(xi, c.dt, c.v_t);
-        let s = axpy(s, -dot(s, c.n), c.n);
-        let limit = l.friction * f_n.abs();
-        let spring2 = l.k_t * l.k_t * norm2(s);
+        let eta_t = pair[1];
+        let (f_n, s, limit, spring2) = self.trial(c, pair, xi);
         let ratio = limit / spring2.sqrt();
         let sliding = (scale(s, -l.k_t * ratio), scale(s, ratio));
         let sticking = (axpy(scale(s, -l.k_t), -eta_t, c.v_t), s);

@@ -157,8 +157,7 @@ impl ContactLaw for LinearSpringDashpot {
     #[inline(always)]
     fn force_lane(&self, c: &ContactInput, pair: &[f64; 2], xi: V3) -> (f64, V3, V3) {
         let [eta_n, eta_t] = *pair;
-        let f_n = self.k_n * c.overlap + eta_n * c.v_n;
-        let f_n = if self.clip && f_n < 0.0 { 0.0 } else { f_n };
+        let f_n = self.normal_force(c, eta_n);
         let xn = dot(xi, c.n);
         let len0 = norm2(xi);
         let t = axpy(xi, -xn, c.n);
