@@ -51,8 +51,9 @@ case "${1:-status}" in
     fi
     b=$(binary)
     mkdir -p "$(dirname "$LOG")"
-    (cd "$CACHE" && RAYON_NUM_THREADS=2 setsid nohup nice -n 19 "$b/hotbed" "${ARGS[@]}" \
-      >> "$LOG" 2>&1 < /dev/null &)
+    cd "$CACHE"
+    # Nothing of this shell's stays open in the run (a pipe after `start` ends when it does).
+    RAYON_NUM_THREADS=2 setsid nohup nice -n 19 "$b/hotbed" "${ARGS[@]}" >> "$LOG" 2>&1 < /dev/null &
     sleep 2
     echo "campaign_1mm: started $b/hotbed (pid $(running)); log: $LOG"
     ;;
