@@ -5,7 +5,8 @@
 #   bash validation/campaign_1mm.sh stop     SIGTERM: the run writes a final checkpoint, then exits
 # Only the build that started a run can resume its checkpoints (the FMUs' saved states are tied to
 # their build), so the campaign runs a copy of the binaries under $CACHE/bin/<commit>/ and records
-# that folder in $OUT/binary. Where the folder holds no campaign yet, `start` builds HEAD and copies
+# that folder in $OUT/binary. Where the folder holds no campaign yet, `start` builds the work tree
+# (named after HEAD's commit) and copies
 # it there first. Where the recorded copy is gone (a fresh machine with an old campaign folder),
 # it refuses, rather than start over on top of runs that no build here can resume.
 set -euo pipefail
