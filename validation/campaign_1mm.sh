@@ -6,8 +6,7 @@
 # Only the build that started a run can resume its checkpoints (the FMUs' saved states are tied to
 # their build), so the campaign runs a copy of the binaries under $CACHE/bin/<commit>/ and records
 # that folder in $OUT/binary. Where the folder holds no campaign yet, `start` builds the work tree
-# (named after HEAD's commit) and copies
-# it there first. Where the recorded copy is gone (a fresh machine with an old campaign folder),
+# (named after HEAD's commit) and copies it there first. Where the recorded copy is gone (a fresh machine with an old campaign folder),
 # it refuses, rather than start over on top of runs that no build here can resume.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +15,8 @@ OUT=${HOTBED_CAMPAIGN_OUT:-$CACHE/campaign7}
 LOG=$CACHE/logs/$(basename "$OUT").log
 ARGS=(campaign table4 --sizes 1 --fluxes 17.55 --temperatures 900,300 --out "$OUT")
 
-running() { pgrep -f -- "campaign table4 --sizes 1 --fluxes 17.55 --temperatures 900,300 --out $OUT" || true; }
+# The run's own command line (ARGS, joined as the process shows it) tells it from other campaigns.
+running() { pgrep -f -- "${ARGS[*]}" || true; }
 
 binary() {
   if [ -f "$OUT/binary" ]; then
@@ -46,8 +46,9 @@ binary() {
 
 case "${1:-status}" in
   start)
-    if [ -n "$(running)" ]; then
-      echo "campaign_1mm: already running (pid $(running)); log: $LOG"
+    p=$(running)
+    if [ -n "$p" ]; then
+      echo "campaign_1mm: already running (pid $p); log: $LOG"
       exit 0
     fi
     b=$(binary)
@@ -69,11 +70,12 @@ case "${1:-status}" in
     kill -TERM $p
     # The run finishes its macro step and writes a final checkpoint (a few seconds at 1 mm).
     for _ in $(seq 120); do
-      [ -z "$(running)" ] && break
+      p=$(running)
+      [ -z "$p" ] && break
       sleep 1
     done
-    if [ -n "$(running)" ]; then
-      echo "campaign_1mm: still running after 120 s (pid $(running))" >&2
+    if [ -n "$p" ]; then
+      echo "campaign_1mm: still running after 120 s (pid $p)" >&2
       exit 1
     fi
     tail -n 3 "$LOG"
