@@ -291,6 +291,127 @@ fn sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Strin
     std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
 }
 
+/// Whether a variant's tag names another bed realisation (`seed2`: the jitter of the lattice
+/// drawn with seed 2), not a change of the model.
+pub fn is_realisation(variant: &str) -> bool {
+    variant
+        .strip_prefix("seed")
+        .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+}
+
+/// U_b \[m/s\] of a run's own rows from T0 on, as `summary.json` fits it over the whole run
+/// (here over the rows given, so a cut run gets its own).
+fn rise_velocity(r: &RunData) -> f64 {
+    let (t, z): (Vec<f64>, Vec<f64>) = r
+        .rows
+        .iter()
+        .filter(|x| x[0] >= T0 && x[1] > 0.5 && x[3].is_finite())
+        .map(|x| (x[0], x[3]))
+        .unzip();
+    crate::analysis::bubble::rise_velocity(&t, &z).map_or(f64::NAN, |f| f.slope)
+}
+
+/// Sample mean and standard deviation (n - 1) of the finite values.
+fn mean_sd(v: &[f64]) -> (f64, f64, usize) {
+    let v: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
+    let n = v.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN, 0);
+    }
+    let m = v.iter().sum::<f64>() / n as f64;
+    let sd = if n > 1 {
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1) as f64).sqrt()
+    } else {
+        f64::NAN
+    };
+    (m, sd, n)
+}
+
+/// The run-to-run scatter of one bed realisation: for each preset with `seed<N>` variants
+/// (the same scene, the lattice's jitter drawn again), the preset run cut to the variants'
+/// end and the variants, each with its own rates, d_b and U_b, and their mean and standard
+/// deviation. That scatter, not the fits' own ±, is the yardstick of the other sensitivity
+/// checks. Writes `realisations.csv`.
+fn realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
+    let mut groups: BTreeMap<(u32, u32, String, String), Vec<&RunData>> = BTreeMap::new();
+    for r in all {
+        if r.variant.as_deref().is_some_and(is_realisation) {
+            let key = (
+                r.d_mm,
+                r.t_inj,
+                format!("{}", r.flux),
+                format!("{}", r.fill_height),
+            );
+            groups.entry(key).or_default().push(r);
+        }
+    }
+    if groups.is_empty() {
+        return Ok(());
+    }
+    let mut csv = String::from("run,realisation,d_mm,t_inj_K,flux,t_last_s,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct,plateau_diameter_m,rise_velocity_m_s\n");
+    let _ = writeln!(md, "\n## Bed realisations (the preset's bed and the same scene with the lattice's jitter drawn again; each run's own rates, the preset run cut to the others' end)\n\n| d (mm) | T_inj (K) | flux | bed | to t (s) | whole decay (1/s) | initial drop (1/s) | plateau d_b (m) | U_b (m/s) |\n|---|---|---|---|---|---|---|---|---|");
+    for ((d, t_inj, flux, h), seeds) in &groups {
+        let t_end = seeds
+            .iter()
+            .map(|r| r.rows.last().map_or(0.0, |x| x[0]))
+            .fold(f64::INFINITY, f64::min);
+        let mut members: Vec<RunData> = Vec::new();
+        if let Some(base) = all.iter().find(|r| {
+            r.variant.is_none()
+                && (r.d_mm, r.t_inj) == (*d, *t_inj)
+                && format!("{}", r.flux) == *flux
+                && format!("{}", r.fill_height) == *h
+        }) {
+            let mut cut = base.clone();
+            cut.rows.retain(|x| x[0] <= t_end + 1e-9);
+            members.push(cut);
+        }
+        for r in seeds {
+            let mut cut = (*r).clone();
+            cut.rows.retain(|x| x[0] <= t_end + 1e-9);
+            members.push(cut);
+        }
+        let mut cols: [Vec<f64>; 4] = Default::default();
+        for r in &members {
+            let [k, kse, i, ise] = own_rates(r);
+            let db = plateau_diameter(r).map_or(f64::NAN, |x| x.0);
+            let ub = rise_velocity(r);
+            for (c, v) in cols.iter_mut().zip([k, i, db, ub]) {
+                c.push(v);
+            }
+            let bed = r.variant.as_deref().unwrap_or("seed1 (preset)");
+            let _ = writeln!(
+                csv,
+                "{},{bed},{d},{t_inj},{flux},{t_end},{k},{},{i},{},{db},{ub}",
+                r.name,
+                100.0 * kse,
+                100.0 * ise
+            );
+            let _ = writeln!(
+                md,
+                "| {d} | {t_inj} | {flux} | {bed} | {t_end:.3} | {k:.2} ± {:.1} % | {i:.2} ± {:.1} % | {db:.4} | {ub:.3} |",
+                100.0 * kse,
+                100.0 * ise
+            );
+        }
+        let stats = cols.each_ref().map(|c| mean_sd(c));
+        let cell = |(m, sd, _): (f64, f64, usize), p: usize| {
+            format!("{m:.p$} ± {sd:.p$} ({:.1} %)", 100.0 * sd / m)
+        };
+        let _ = writeln!(
+            md,
+            "| {d} | {t_inj} | {flux} | **mean ± SD of {} beds** | {t_end:.3} | {} | {} | {} | {} |",
+            stats[0].2.max(stats[2].2),
+            cell(stats[0], 2),
+            cell(stats[1], 2),
+            cell(stats[2], 4),
+            cell(stats[3], 3)
+        );
+    }
+    let f = out.join("realisations.csv");
+    std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
+}
+
 /// Write the report for the runs of `campaign` into `out`; returns the path of results.md.
 pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     let all = read_runs(campaign)?;
@@ -331,6 +452,7 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     let f = out.join("runs.csv");
     std::fs::write(&f, csv).map_err(|e| io(&f, e))?;
     sensitivity(&all, &mut md, out)?;
+    realisations(&all, &mut md, out)?;
     // The seed's tables and figures: the preset runs only.
     let runs: Vec<RunData> = all.into_iter().filter(|r| r.variant.is_none()).collect();
     // Table 4 and Fig. 10: one lumped fit per (size, flux), finished runs only.

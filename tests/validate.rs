@@ -218,3 +218,68 @@ fn fill_height_variant_presets() {
         .to_string();
     assert!(e.contains("0.7"), "{e}");
 }
+
+/// Bed realisations (`_seed<N>` runs): grouped with their preset, all cut to the shortest, each
+/// with its own rate, and the mean and standard deviation of those rates reported; other
+/// variants stay out of the group.
+#[test]
+fn bed_realisations_give_the_scatter_of_their_own_rates() {
+    use hotbed::validate::is_realisation;
+    assert!(is_realisation("seed2") && is_realisation("seed12"));
+    assert!(!is_realisation("seed") && !is_realisation("seedx") && !is_realisation("h0.2"));
+    let tmp = tempfile::tempdir().unwrap();
+    let camp = tmp.path().join("camp");
+    let mut rng = Rng(3);
+    // The preset to 0.5 s, two realisations to 0.3 s (unfinished), a model change beside them.
+    let truth = [
+        ("", 10.0, true),
+        ("_seed2", 12.0, false),
+        ("_seed3", 14.0, false),
+    ];
+    for (tag, k, finished) in truth {
+        let name = format!("scene_b_d3_t900_f17.55{tag}");
+        fake_run(&camp, &name, 900.0, k, 0.1, finished, &mut rng);
+    }
+    fake_run(
+        &camp,
+        "scene_b_d3_t900_f17.55_friction0.3",
+        900.0,
+        40.0,
+        0.1,
+        false,
+        &mut rng,
+    );
+    let out = tmp.path().join("validation");
+    let md = hotbed::validate::report(&camp, &out).unwrap();
+    let csv = std::fs::read_to_string(out.join("realisations.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    let mut rates = Vec::new();
+    for (row, (tag, k, _)) in rows.iter().zip(truth) {
+        assert_eq!(row[0], format!("scene_b_d3_t900_f17.55{tag}"));
+        // The preset is cut to the realisations' end (0.3 s).
+        assert!(
+            (row[5].parse::<f64>().unwrap() - 0.3).abs() < 1e-9,
+            "{row:?}"
+        );
+        let (rate, se_pct): (f64, f64) = (row[6].parse().unwrap(), row[7].parse().unwrap());
+        // Each run's own fit recovers its own rate within 3 standard errors.
+        assert!(
+            (rate - k).abs() <= 3.0 * rate * se_pct / 100.0,
+            "{tag}: {rate} ± {se_pct} % vs {k}"
+        );
+        rates.push(rate);
+    }
+    // The summary row is the sample mean and SD (n - 1) of the three rates above.
+    let m = rates.iter().sum::<f64>() / 3.0;
+    let sd = (rates.iter().map(|r| (r - m).powi(2)).sum::<f64>() / 2.0).sqrt();
+    let text = std::fs::read_to_string(md).unwrap();
+    let want = format!("**mean ± SD of 3 beds** | 0.300 | {m:.2} ± {sd:.2}");
+    assert!(text.contains(&want), "no `{want}` in\n{text}");
+    // The truth's SD is 2; the fits' noise moves it by well under 1.
+    assert!((sd - 2.0).abs() < 1.0, "{sd}");
+}
