@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The 1 mm Table 4 runs (900 K and 300 K at 17.55 kg/(m2 s)) in the background, across sessions:
-#   bash validation/campaign_1mm.sh start    resume where it stopped (or start), nice 19, 2 threads
+#   bash validation/campaign_1mm.sh start    resume where it stopped (or start), nice 19 (its autogroup too), 2 threads
 #   bash validation/campaign_1mm.sh status   what has run, and whether it is running now
 #   bash validation/campaign_1mm.sh stop     SIGTERM: the run writes a final checkpoint, then exits
 # Only the build that started a run can resume its checkpoints (the FMUs' saved states are tied to
@@ -57,7 +57,14 @@ case "${1:-status}" in
     # Nothing of this shell's stays open in the run (a pipe after `start` ends when it does).
     RAYON_NUM_THREADS=2 setsid nohup nice -n 19 "$b/hotbed" "${ARGS[@]}" >> "$LOG" 2>&1 < /dev/null &
     sleep 2
-    echo "campaign_1mm: started $b/hotbed (pid $(running)); log: $LOG"
+    p=$(running)
+    # setsid puts the run in an autogroup of its own, where the scheduler (autogroup enabled, as
+    # on Debian's kernels) weighs nice only within the group: against other work the run would
+    # have nice 0. The group's own nice is what ranks it.
+    for q in $p; do
+      [ -w "/proc/$q/autogroup" ] && echo 19 > "/proc/$q/autogroup" 2>/dev/null || true
+    done
+    echo "campaign_1mm: started $b/hotbed (pid $p; $(cat "/proc/${p%% *}/autogroup" 2>/dev/null || echo "no autogroup")); log: $LOG"
     ;;
   stop)
     p=$(running)
