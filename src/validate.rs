@@ -401,7 +401,7 @@ fn realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
         let _ = writeln!(
             md,
             "| {d} | {t_inj} | {flux} | **mean ± SD of {} beds** | {t_end:.3} | {} | {} | {} | {} |",
-            stats[0].2.max(stats[2].2),
+            members.len(),
             cell(stats[0], 2),
             cell(stats[1], 2),
             cell(stats[2], 4),
