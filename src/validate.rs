@@ -234,6 +234,13 @@ fn own_rates(r: &RunData) -> [f64; 4] {
     [k, kse, i, ise]
 }
 
+/// A copy of run `r` with its rows up to `t_end` \[s\] only (a check compared at its own end).
+fn cut_to(r: &RunData, t_end: f64) -> RunData {
+    let mut cut = r.clone();
+    cut.rows.retain(|x| x[0] <= t_end + 1e-9);
+    cut
+}
+
 /// The sensitivity checks: every variant run (another fill height, or a stated change such as
 /// the friction) beside the preset run of the same size, temperature and flux, each with its
 /// own rates (one temperature, so not the lumped Table 4 fit). A check that ends earlier than
@@ -252,9 +259,7 @@ fn sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Strin
         if let Some(base) = all.iter().find(|r| {
             r.variant.is_none() && (r.d_mm, r.t_inj) == (v.d_mm, v.t_inj) && r.flux == v.flux
         }) {
-            let mut cut = base.clone();
-            cut.rows.retain(|x| x[0] <= t_last + 1e-9);
-            rows.push(cut);
+            rows.push(cut_to(base, t_last));
         }
         rows.push((*v).clone());
     }
@@ -362,15 +367,9 @@ fn realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
                 && format!("{}", r.flux) == *flux
                 && format!("{}", r.fill_height) == *h
         }) {
-            let mut cut = base.clone();
-            cut.rows.retain(|x| x[0] <= t_end + 1e-9);
-            members.push(cut);
+            members.push(cut_to(base, t_end));
         }
-        for r in seeds {
-            let mut cut = (*r).clone();
-            cut.rows.retain(|x| x[0] <= t_end + 1e-9);
-            members.push(cut);
-        }
+        members.extend(seeds.iter().map(|r| cut_to(r, t_end)));
         let mut cols: [Vec<f64>; 4] = Default::default();
         for r in &members {
             let [k, kse, i, ise] = own_rates(r);
