@@ -24,17 +24,21 @@ pub fn table4(
     fluxes: &[f64],
     temperatures: &[u32],
     fills: &[f64],
+    seeds: &[u64],
 ) -> Result<Vec<CampaignRun>, String> {
     let mut runs = Vec::new();
     for &d in sizes {
         for &f in fluxes {
             for &h in fills {
-                for &t in temperatures {
-                    let scene = crate::presets::scene_b_fill(d, t, f, h)?;
-                    runs.push(CampaignRun {
-                        name: scene.name.clone(),
-                        scene,
-                    });
+                // A bed's runs one after another: its prepared bed is made once, then cached.
+                for &seed in seeds {
+                    for &t in temperatures {
+                        let scene = crate::presets::scene_b_bed(d, t, f, h, seed)?;
+                        runs.push(CampaignRun {
+                            name: scene.name.clone(),
+                            scene,
+                        });
+                    }
                 }
             }
         }

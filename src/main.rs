@@ -86,6 +86,10 @@ enum Command {
         /// are the fill-height sensitivity, runs named `..._h<height>`.
         #[arg(long, value_delimiter = ',', default_value = "0.3")]
         fill_heights: Vec<f64>,
+        /// Beds [jitter seeds of the fill's lattice] (table4): 1 is the presets'; others are
+        /// other realisations of the same bed, runs named `..._seed<N>`.
+        #[arg(long, value_delimiter = ',', default_value = "1")]
+        seeds: Vec<u64>,
         /// Scene files (scenes).
         #[arg(long, value_delimiter = ',')]
         scenes: Vec<PathBuf>,
@@ -327,6 +331,7 @@ fn main() -> ExitCode {
             fluxes,
             temperatures,
             fill_heights,
+            seeds,
             scenes,
             out,
             t_end,
@@ -336,7 +341,7 @@ fn main() -> ExitCode {
         } => (|| {
             let runs = match what.as_str() {
                 "table4" => {
-                    hotbed::campaign::table4(&sizes, &fluxes, &temperatures, &fill_heights)?
+                    hotbed::campaign::table4(&sizes, &fluxes, &temperatures, &fill_heights, &seeds)?
                 }
                 "scenes" if !scenes.is_empty() => hotbed::campaign::from_files(&scenes)?,
                 "scenes" => return Err("campaign scenes: give --scenes a.toml,b.toml".into()),

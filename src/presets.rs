@@ -12,7 +12,7 @@ pub const SCENE_A: &str = include_str!("../scenes/scene_a.toml");
 pub const NAMES: [&str; 3] = [
     "default",
     "scene_a",
-    "scene_b[_d<1|2|3>][_t<300|500|700|900>][_f<17.55|11.7>]",
+    "scene_b[_d<1|2|3>][_t<300|500|700|900>][_f<17.55|11.7>][_h<fill m>][_seed<N>]",
 ];
 
 /// Scene B of the seed for particle size `d_mm` (1, 2 or 3), injection temperature `t_inj`
@@ -28,6 +28,23 @@ pub const SCENE_B_FILL: f64 = 0.3;
 /// [`scene_b`] filled to `fill` m instead of [`SCENE_B_FILL`] (the fill-height sensitivity); its
 /// name ends in `_h<fill>` (`scene_b_d2_t900_f17.55_h0.2`).
 pub fn scene_b_fill(d_mm: u32, t_inj: u32, flux: f64, fill: f64) -> Result<Scene, String> {
+    scene_b_bed(d_mm, t_inj, flux, fill, SCENE_B_SEED)
+}
+
+/// The Scene B presets' bed: the fill's lattice jitter drawn with this seed.
+pub const SCENE_B_SEED: u64 = 1;
+
+/// [`scene_b_fill`] on another realisation of the same bed: the fill's lattice jitter drawn with
+/// `seed` instead of [`SCENE_B_SEED`] (the same spheres, fill, settling and preparation). Its name
+/// ends in `_seed<seed>` (`scene_b_d3_t700_f17.55_seed2`, `..._h0.2_seed2`); the preset with
+/// the other beds gives the run-to-run scatter of a bed realisation.
+pub fn scene_b_bed(
+    d_mm: u32,
+    t_inj: u32,
+    flux: f64,
+    fill: f64,
+    seed: u64,
+) -> Result<Scene, String> {
     if !(fill > 0.0 && fill <= 0.45) {
         return Err(format!(
             "scene B: fill height {fill} m must lie in (0, 0.45] m (the column is 0.6 m tall \
@@ -35,11 +52,15 @@ pub fn scene_b_fill(d_mm: u32, t_inj: u32, flux: f64, fill: f64) -> Result<Scene
         ));
     }
     // The presets keep their names and text; a variant says its height in both.
-    let (suffix, filled) = if fill == SCENE_B_FILL {
+    let (mut suffix, mut filled) = if fill == SCENE_B_FILL {
         (String::new(), String::new())
     } else {
         (format!("_h{fill}"), format!(", filled to {fill} m"))
     };
+    if seed != SCENE_B_SEED {
+        suffix += &format!("_seed{seed}");
+        filled += &format!(", bed jitter seed {seed}");
+    }
     // Table 2(c): u_bg, k_n, k_t, depth, grid.
     let (u_bg, k_n, k_t, depth, nx) = match d_mm {
         1 => (0.6, 7000.0, 2248.9, 0.010, 30),
@@ -117,7 +138,7 @@ beta_0 = 0.33
 friction = 0.1
 k_n = {k_n}
 k_t = {k_t}
-bed = {{ kind = "fill", height = {fill}, seed = 1 }}
+bed = {{ kind = "fill", height = {fill}, seed = {seed} }}
 [coupling]
 scheme = "gauss_seidel_dem_first"
 [preparation]
@@ -141,7 +162,8 @@ pub fn preset(name: &str) -> Option<Result<Scene, SceneError>> {
         "default" => Some(Scene::from_toml(DEFAULT, "scenes/default.toml (embedded)")),
         "scene_a" => Some(Scene::from_toml(SCENE_A, "scenes/scene_a.toml (embedded)")),
         n if n.starts_with("scene_b") => {
-            let (mut d, mut t, mut f, mut h) = (2u32, 700u32, 17.55f64, SCENE_B_FILL);
+            let (mut d, mut t, mut f, mut h, mut seed) =
+                (2u32, 700u32, 17.55f64, SCENE_B_FILL, SCENE_B_SEED);
             for part in n["scene_b".len()..].split('_').filter(|p| !p.is_empty()) {
                 let bad = || SceneError::Invalid {
                     file: "(preset)".into(),
@@ -149,11 +171,18 @@ pub fn preset(name: &str) -> Option<Result<Scene, SceneError>> {
                     value: n.to_string(),
                     why: format!(
                         "cannot read `{part}`: use d1|d2|d3, t300|t500|t700|t900, f17.55|f11.7, \
-                         h<fill height in m>"
+                         h<fill height in m>, seed<bed jitter seed>"
                     ),
                 };
                 // Split after the first character, not the first byte: a name may hold any
                 // Unicode (`scene_bé`) and must be refused, not panic.
+                if let Some(v) = part.strip_prefix("seed") {
+                    match v.parse() {
+                        Ok(x) => seed = x,
+                        Err(_) => return Some(Err(bad())),
+                    }
+                    continue;
+                }
                 let Some(k) = part.chars().next() else {
                     continue;
                 };
@@ -169,12 +198,14 @@ pub fn preset(name: &str) -> Option<Result<Scene, SceneError>> {
                     return Some(Err(bad()));
                 }
             }
-            Some(scene_b_fill(d, t, f, h).map_err(|why| SceneError::Invalid {
-                file: "(preset)".into(),
-                key: "name".into(),
-                value: n.to_string(),
-                why,
-            }))
+            Some(
+                scene_b_bed(d, t, f, h, seed).map_err(|why| SceneError::Invalid {
+                    file: "(preset)".into(),
+                    key: "name".into(),
+                    value: n.to_string(),
+                    why,
+                }),
+            )
         }
         _ => None,
     }

@@ -191,7 +191,7 @@ fn fill_height_variant_presets() {
         panic!("not a fill bed")
     };
     assert_eq!(height, hotbed::presets::SCENE_B_FILL);
-    let runs = hotbed::campaign::table4(&[2], &[17.55], &[900], &[0.3, 0.2]).unwrap();
+    let runs = hotbed::campaign::table4(&[2], &[17.55], &[900], &[0.3, 0.2], &[1]).unwrap();
     let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
     assert_eq!(
         names,
