@@ -77,9 +77,11 @@ pub fn parse_name(name: &str) -> Option<RunName> {
         Some(_) => return None,
         None => (rest, None),
     };
-    // `h<number>` is a fill height; any other suffix (`hg`, `friction0.3`) a stated change.
+    // `h<number>` is a fill height (alone or before `_seed<N>`); any other suffix (`hg`,
+    // `friction0.3`) a stated change.
     let fill_height = variant
         .as_deref()
+        .and_then(|v| v.split('_').next())
         .and_then(|v| v.strip_prefix('h'))
         .and_then(|h| h.parse().ok())
         .unwrap_or(SCENE_B_FILL);
@@ -297,11 +299,30 @@ fn sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Strin
 }
 
 /// Whether a variant's tag names another bed realisation (`seed2`: the jitter of the lattice
-/// drawn with seed 2), not a change of the model.
+/// drawn with seed 2; `h0.2_seed2` at another fill height), not a change of the model.
 pub fn is_realisation(variant: &str) -> bool {
-    variant
-        .strip_prefix("seed")
-        .is_some_and(|n| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+    variant.contains("seed") && bed_seed(Some(variant)).is_some()
+}
+
+/// The bed (the fill's jitter seed) of a run that differs from a preset in its bed at most:
+/// [`crate::presets::SCENE_B_SEED`] for a preset run and a fill-height variant (`h0.2`), N for
+/// `seed<N>` and `h0.2_seed<N>`; None for a change of the model (`friction0.3`).
+pub fn bed_seed(variant: Option<&str>) -> Option<u64> {
+    let mut seed = crate::presets::SCENE_B_SEED;
+    for part in variant.map(|v| v.split('_')).into_iter().flatten() {
+        if let Some(n) = part.strip_prefix("seed") {
+            if n.is_empty() || !n.bytes().all(|b| b.is_ascii_digit()) {
+                return None;
+            }
+            seed = n.parse().ok()?;
+        } else if part
+            .strip_prefix('h')
+            .is_none_or(|h| h.parse::<f64>().is_err())
+        {
+            return None;
+        }
+    }
+    Some(seed)
 }
 
 /// U_b \[m/s\] of a run's own rows from T0 on, as `summary.json` fits it over the whole run
@@ -362,7 +383,7 @@ fn realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
             .fold(f64::INFINITY, f64::min);
         let mut members: Vec<RunData> = Vec::new();
         if let Some(base) = all.iter().find(|r| {
-            r.variant.is_none()
+            bed_seed(r.variant.as_deref()) == Some(crate::presets::SCENE_B_SEED)
                 && (r.d_mm, r.t_inj) == (*d, *t_inj)
                 && format!("{}", r.flux) == *flux
                 && format!("{}", r.fill_height) == *h
@@ -411,6 +432,129 @@ fn realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
     std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
 }
 
+/// Table 4's lumped fits, one per bed realisation: for each (size, flux, fill height) with
+/// `_seed<N>` runs, every bed (the preset's and the others) fitted over the injection
+/// temperatures that all of them ran (at least two with a contrast), each run cut to the
+/// group's shortest, then the mean and sample SD of the beds' lumped rates beside the seed's
+/// value. This is the scatter of Table 4's own figures, which one bed's fit ± does not show.
+/// Writes `lumped_realisations.csv`.
+fn lumped_realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
+    type Beds<'a> = BTreeMap<u64, Vec<&'a RunData>>;
+    let mut groups: BTreeMap<(u32, String, String), Beds> = BTreeMap::new();
+    for r in all {
+        if let Some(seed) = bed_seed(r.variant.as_deref()) {
+            let key = (r.d_mm, format!("{}", r.flux), format!("{}", r.fill_height));
+            groups
+                .entry(key)
+                .or_default()
+                .entry(seed)
+                .or_default()
+                .push(r);
+        }
+    }
+    let mut csv = String::from("d_mm,flux,fill_height_m,bed,temperatures,t_last_s,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct\n");
+    let mut any = false;
+    for ((d, flux, h), beds) in &groups {
+        if beds.len() < 2 {
+            continue;
+        }
+        // The temperatures with a decay (a contrast) in every bed.
+        let with_decay = |rs: &[&RunData]| -> Vec<u32> {
+            rs.iter()
+                .filter(|r| decay_series(r).is_some())
+                .map(|r| r.t_inj)
+                .collect()
+        };
+        let mut temps: Vec<u32> = with_decay(beds.values().next().map_or(&[], |v| v));
+        for rs in beds.values() {
+            let here = with_decay(rs);
+            temps.retain(|t| here.contains(t));
+        }
+        temps.sort_unstable();
+        temps.dedup();
+        if temps.len() < 2 {
+            continue;
+        }
+        let members: Vec<&&RunData> = beds
+            .values()
+            .flatten()
+            .filter(|r| temps.contains(&r.t_inj))
+            .collect();
+        let t_end = members
+            .iter()
+            .map(|r| r.rows.last().map_or(0.0, |x| x[0]))
+            .fold(f64::INFINITY, f64::min);
+        if !any {
+            let _ = writeln!(md, "\n## Table 4 per bed realisation (each bed's lumped fit over the temperatures all beds ran, every run cut to the group's shortest; mean ± SD of the beds beside the seed)\n\n| d (mm) | flux | fill (m) | bed | temperatures (K) | to t (s) | whole decay (1/s) | initial drop (1/s) |\n|---|---|---|---|---|---|---|---|");
+            any = true;
+        }
+        let tlist = temps.iter().map(u32::to_string).collect::<Vec<_>>();
+        let mut rates: [Vec<f64>; 2] = Default::default();
+        for (seed, rs) in beds {
+            let series: Vec<DecaySeries> = rs
+                .iter()
+                .filter(|r| temps.contains(&r.t_inj))
+                .filter_map(|r| decay_series(&cut_to(r, t_end)))
+                .collect();
+            let pick = |f: Option<crate::analysis::fit::DecayFit>| {
+                f.map_or((f64::NAN, f64::NAN), |f| (f.k, 100.0 * f.rel_se()))
+            };
+            let (k, kse) = pick(fit_decay(&series, T0, DecayMethod::LogLinear).ok());
+            let (i, ise) = pick(initial_drop(&series));
+            rates[0].push(k);
+            rates[1].push(i);
+            let bed = if *seed == crate::presets::SCENE_B_SEED {
+                format!("seed{seed} (preset)")
+            } else {
+                format!("seed{seed}")
+            };
+            let _ = writeln!(
+                csv,
+                "{d},{flux},{h},{bed},{},{t_end},{k},{kse},{i},{ise}",
+                tlist.join(" ")
+            );
+            let _ = writeln!(
+                md,
+                "| {d} | {flux} | {h} | {bed} | {} | {t_end:.3} | {k:.2} ± {kse:.1} % | {i:.2} ± {ise:.1} % |",
+                tlist.join(", ")
+            );
+        }
+        let [(km, ksd, n), (im, isd, _)] = rates.each_ref().map(|c| mean_sd(c));
+        let flux_v: f64 = flux.parse().unwrap_or(f64::NAN);
+        // The seed's rate with its ±, and how far the beds' mean lies from it in the combined
+        // sigma of the seed's ± and the beds' SD.
+        let versus = |m: f64, sd: f64| match SEED_TABLE4
+            .iter()
+            .find(|s| s.0 == *d && (s.1 - flux_v).abs() < 1e-9)
+        {
+            Some(s) => {
+                let sigma = (sd * sd + (s.2 * s.3 / 100.0).powi(2)).sqrt();
+                format!(
+                    "; the seed's {} ± {} %: {:+.1} sigma",
+                    s.2,
+                    s.3,
+                    (m - s.2) / sigma
+                )
+            }
+            None => String::new(),
+        };
+        let _ = writeln!(
+            md,
+            "| {d} | {flux} | {h} | **mean ± SD of {n} beds** | {} | {t_end:.3} | {km:.2} ± {ksd:.2} ({:.1} %){} | {im:.2} ± {isd:.2} ({:.1} %){} |",
+            tlist.join(", "),
+            100.0 * ksd / km,
+            versus(km, ksd),
+            100.0 * isd / im,
+            versus(im, isd)
+        );
+    }
+    if !any {
+        return Ok(());
+    }
+    let f = out.join("lumped_realisations.csv");
+    std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
+}
+
 /// Write the report for the runs of `campaign` into `out`; returns the path of results.md.
 pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     let all = read_runs(campaign)?;
@@ -452,6 +596,7 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     std::fs::write(&f, csv).map_err(|e| io(&f, e))?;
     sensitivity(&all, &mut md, out)?;
     realisations(&all, &mut md, out)?;
+    lumped_realisations(&all, &mut md, out)?;
     // The seed's tables and figures: the preset runs only.
     let runs: Vec<RunData> = all.into_iter().filter(|r| r.variant.is_none()).collect();
     // Table 4 and Fig. 10: one lumped fit per (size, flux), finished runs only.

@@ -283,3 +283,124 @@ fn bed_realisations_give_the_scatter_of_their_own_rates() {
     // The truth's SD is 2; the fits' noise moves it by well under 1.
     assert!((sd - 2.0).abs() < 1.0, "{sd}");
 }
+
+/// Table 4 per bed realisation: each bed's lumped fit over the temperatures that every bed ran
+/// (a temperature only one bed has stays out), every run cut to the group's shortest, and the
+/// mean and SD of the beds' lumped rates beside the seed's value in the combined sigma.
+#[test]
+fn each_bed_gets_its_own_lumped_table4_rate_and_the_beds_their_scatter() {
+    use hotbed::validate::{bed_seed, parse_name};
+    assert_eq!(bed_seed(None), Some(1));
+    assert_eq!(bed_seed(Some("h0.2")), Some(1));
+    assert_eq!(bed_seed(Some("seed2")), Some(2));
+    assert_eq!(bed_seed(Some("h0.2_seed3")), Some(3));
+    for other in ["friction0.3", "hg", "seedx", "seed", "seed2_friction0.3"] {
+        assert_eq!(bed_seed(Some(other)), None, "{other}");
+    }
+    let n = parse_name("scene_b_d2_t700_f17.55_h0.2_seed3").unwrap();
+    assert_eq!(
+        (n.fill_height, n.variant.as_deref()),
+        (0.2, Some("h0.2_seed3"))
+    );
+    let runs = hotbed::campaign::table4(&[3], &[17.55], &[500, 900], &[0.3], &[1, 2]).unwrap();
+    let names: Vec<&str> = runs.iter().map(|r| r.name.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "scene_b_d3_t500_f17.55",
+            "scene_b_d3_t900_f17.55",
+            "scene_b_d3_t500_f17.55_seed2",
+            "scene_b_d3_t900_f17.55_seed2"
+        ]
+    );
+    let hotbed::scene::Bed::Fill { seed, .. } = runs[3].scene.particles.bed else {
+        panic!("not a fill bed")
+    };
+    assert_eq!(seed, 2);
+    // The preset names say the bed too; a seed that is no number is refused, naming the part.
+    let s = hotbed::presets::load("scene_b_d3_t900_f17.55_seed2").unwrap();
+    assert_eq!(s.name, "scene_b_d3_t900_f17.55_seed2");
+    assert!(matches!(
+        s.particles.bed,
+        hotbed::scene::Bed::Fill { seed: 2, .. }
+    ));
+    let e = hotbed::presets::load("scene_b_d3_seedx")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("seedx"), "{e}");
+
+    let tmp = tempfile::tempdir().unwrap();
+    let camp = tmp.path().join("camp");
+    let mut rng = Rng(5);
+    // Each bed decays at its own rate at every temperature: the preset to 0.5 s, the others to
+    // 0.3 s. 300 K has no contrast; 900 K only in the preset bed, so it is left out of all.
+    let truth = [
+        ("", 10.0, true),
+        ("_seed2", 12.0, false),
+        ("_seed3", 14.0, false),
+    ];
+    for (tag, k, finished) in truth {
+        for t in [300u32, 500, 700] {
+            let name = format!("scene_b_d3_t{t}_f17.55{tag}");
+            fake_run(&camp, &name, t as f64, k, 0.1, finished, &mut rng);
+        }
+    }
+    fake_run(
+        &camp,
+        "scene_b_d3_t900_f17.55",
+        900.0,
+        30.0,
+        0.1,
+        true,
+        &mut rng,
+    );
+    fake_run(
+        &camp,
+        "scene_b_d3_t500_f17.55_friction0.3",
+        500.0,
+        40.0,
+        0.1,
+        false,
+        &mut rng,
+    );
+    let out = tmp.path().join("validation");
+    let md = hotbed::validate::report(&camp, &out).unwrap();
+    let csv = std::fs::read_to_string(out.join("lumped_realisations.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    let mut rates = Vec::new();
+    for (row, (bed, k)) in
+        rows.iter()
+            .zip([("seed1 (preset)", 10.0), ("seed2", 12.0), ("seed3", 14.0)])
+    {
+        assert_eq!((row[3], row[4]), (bed, "500 700"), "{row:?}");
+        assert!(
+            (row[5].parse::<f64>().unwrap() - 0.3).abs() < 1e-9,
+            "{row:?}"
+        );
+        for (rate, se_pct) in [(row[6], row[7]), (row[8], row[9])] {
+            let (rate, se_pct): (f64, f64) = (rate.parse().unwrap(), se_pct.parse().unwrap());
+            assert!(
+                (rate - k).abs() <= 3.0 * rate * se_pct / 100.0,
+                "{bed}: {rate} ± {se_pct} % vs {k}"
+            );
+        }
+        rates.push(row[6].parse::<f64>().unwrap());
+    }
+    let m = rates.iter().sum::<f64>() / 3.0;
+    let sd = (rates.iter().map(|r| (r - m).powi(2)).sum::<f64>() / 2.0).sqrt();
+    assert!((sd - 2.0).abs() < 1.0, "{sd}");
+    // Beside the seed's 41.18 ± 6.8 %, in the sigma that combines its ± with the beds' SD.
+    let sigma = (sd * sd + (41.18f64 * 0.068).powi(2)).sqrt();
+    let want = format!(
+        "**mean ± SD of 3 beds** | 500, 700 | 0.300 | {m:.2} ± {sd:.2} ({:.1} %); the seed's 41.18 ± 6.8 %: {:+.1} sigma",
+        100.0 * sd / m,
+        (m - 41.18) / sigma
+    );
+    let text = std::fs::read_to_string(md).unwrap();
+    assert!(text.contains(&want), "no `{want}` in\n{text}");
+}
