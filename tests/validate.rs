@@ -219,6 +219,32 @@ fn fill_height_variant_presets() {
     assert!(e.contains("0.7"), "{e}");
 }
 
+/// `hotbed validate` on `camp` into `tmp/validation`: the text of results.md and of `csv`.
+fn report_and_csv(tmp: &Path, camp: &Path, csv: &str) -> (String, String) {
+    let out = tmp.join("validation");
+    let md = hotbed::validate::report(camp, &out).unwrap();
+    let text = std::fs::read_to_string(md).unwrap();
+    (text, std::fs::read_to_string(out.join(csv)).unwrap())
+}
+
+/// The data rows of a CSV text, split at the commas.
+fn csv_rows(csv: &str) -> Vec<Vec<&str>> {
+    csv.lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect()
+}
+
+/// Sample mean and standard deviation (n - 1).
+fn sample_mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (
+        m,
+        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
+}
+
 /// Bed realisations (`_seed<N>` runs): grouped with their preset, all cut to the shortest, each
 /// with its own rate, and the mean and standard deviation of those rates reported; other
 /// variants stay out of the group.
@@ -249,14 +275,8 @@ fn bed_realisations_give_the_scatter_of_their_own_rates() {
         false,
         &mut rng,
     );
-    let out = tmp.path().join("validation");
-    let md = hotbed::validate::report(&camp, &out).unwrap();
-    let csv = std::fs::read_to_string(out.join("realisations.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let (text, csv) = report_and_csv(tmp.path(), &camp, "realisations.csv");
+    let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 3, "{csv}");
     let mut rates = Vec::new();
     for (row, (tag, k, _)) in rows.iter().zip(truth) {
@@ -275,9 +295,7 @@ fn bed_realisations_give_the_scatter_of_their_own_rates() {
         rates.push(rate);
     }
     // The summary row is the sample mean and SD (n - 1) of the three rates above.
-    let m = rates.iter().sum::<f64>() / 3.0;
-    let sd = (rates.iter().map(|r| (r - m).powi(2)).sum::<f64>() / 2.0).sqrt();
-    let text = std::fs::read_to_string(md).unwrap();
+    let (m, sd) = sample_mean_sd(&rates);
     let want = format!("**mean ± SD of 3 beds** | 0.300 | {m:.2} ± {sd:.2}");
     assert!(text.contains(&want), "no `{want}` in\n{text}");
     // The truth's SD is 2; the fits' noise moves it by well under 1.
@@ -363,14 +381,8 @@ fn each_bed_gets_its_own_lumped_table4_rate_and_the_beds_their_scatter() {
         false,
         &mut rng,
     );
-    let out = tmp.path().join("validation");
-    let md = hotbed::validate::report(&camp, &out).unwrap();
-    let csv = std::fs::read_to_string(out.join("lumped_realisations.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let (text, csv) = report_and_csv(tmp.path(), &camp, "lumped_realisations.csv");
+    let rows = csv_rows(&csv);
     assert_eq!(rows.len(), 3, "{csv}");
     let mut rates = Vec::new();
     for (row, (bed, k)) in
@@ -391,8 +403,7 @@ fn each_bed_gets_its_own_lumped_table4_rate_and_the_beds_their_scatter() {
         }
         rates.push(row[6].parse::<f64>().unwrap());
     }
-    let m = rates.iter().sum::<f64>() / 3.0;
-    let sd = (rates.iter().map(|r| (r - m).powi(2)).sum::<f64>() / 2.0).sqrt();
+    let (m, sd) = sample_mean_sd(&rates);
     assert!((sd - 2.0).abs() < 1.0, "{sd}");
     // Beside the seed's 41.18 ± 6.8 %, in the sigma that combines its ± with the beds' SD.
     let sigma = (sd * sd + (41.18f64 * 0.068).powi(2)).sqrt();
@@ -401,6 +412,5 @@ fn each_bed_gets_its_own_lumped_table4_rate_and_the_beds_their_scatter() {
         100.0 * sd / m,
         (m - 41.18) / sigma
     );
-    let text = std::fs::read_to_string(md).unwrap();
     assert!(text.contains(&want), "no `{want}` in\n{text}");
 }
