@@ -257,7 +257,18 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
     // Decay of the bubble's mean gas temperature, from the last sample before t0 onwards.
     let first = rows.iter().rposition(|r| r.0 <= t0).unwrap_or(0);
     let decay: Vec<_> = rows[first..].to_vec();
-    if decay.len() >= 3 && decay[0].0 <= t0 {
+    // A bubble that is (nearly) at the background temperature by t0 has no decay to fit: the
+    // log of its theta is noise, and its rate and h_b would be meaningless (even negative, when
+    // the particles warm the gas passing through). The same rule as `hotbed validate`'s.
+    let contrast = decay.first().map_or(f64::NAN, |r| r.3 - t_bg);
+    if decay.len() >= 3 && decay[0].0 <= t0 && contrast.abs() < crate::validate::MIN_CONTRAST_K {
+        out["bubble_T_at_t0_K"] = json!(decay[0].3);
+        out["decay_fit"] = json!(format!(
+            "none: at t0 = {t0} s the bubble gas is {contrast:.2} K from the background's {t_bg} K, \
+             under the {} K a decay fit needs (it cooled before t0, or the jet is not hot)",
+            crate::validate::MIN_CONTRAST_K
+        ));
+    } else if decay.len() >= 3 && decay[0].0 <= t0 {
         let series = DecaySeries {
             t: decay.iter().map(|r| r.0).collect(),
             t_bubble: decay.iter().map(|r| r.3).collect(),
@@ -469,5 +480,62 @@ pub fn nozzle_exit(scene: &Scene) -> [f64; 2] {
     match scene.gas.nozzles.first() {
         Some(n) if n.face == "z_min" => [0.5 * (n.span_a[0] + n.span_a[1]), 0.0],
         _ => [0.5 * scene.domain.lx, 0.0],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::{Record, Row};
+
+    /// A bubble series for the default scene (jet off at 0.04 s, so t0 = 0.06 s): the bubble gas
+    /// `t_b(t)` \[K\], 4 cm across, rising at 0.25 m/s.
+    fn record(t_b: impl Fn(f64) -> f64) -> Record {
+        let columns = [
+            "bubble.found",
+            "bubble.diameter",
+            "bubble.z",
+            "bubble.T_mean",
+        ];
+        Record {
+            columns: columns.iter().map(|c| c.to_string()).collect(),
+            rows: (8..=80)
+                .map(|i| {
+                    let t = i as f64 * 0.0025;
+                    Row {
+                        t,
+                        values: vec![1.0, 0.04, 0.25 * t, t_b(t)],
+                    }
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_decaying_bubble_gets_its_rate_and_one_at_the_background_none() {
+        let scene = crate::presets::load("default").unwrap();
+        // 400 K above the background at t0, decaying at 20 1/s: the fit gives it back (no noise).
+        let hot = bubble_report(
+            &scene,
+            &record(|t| 300.0 + 400.0 * (-20.0 * (t - 0.06)).exp()),
+        )
+        .unwrap();
+        let k = hot["decay_rate_1_s"].as_f64().unwrap();
+        assert!((k - 20.0).abs() < 1e-6 * 20.0, "{k}");
+        assert!(hot["h_b_W_m2K"].as_f64().unwrap() > 0.0);
+        assert!(hot.get("decay_fit").is_none());
+        // The default scene's own case: cooled to 1.4 K above 300 K by t0, then warmed by the
+        // particles. No rate, no h_b, and a note saying why with the figures.
+        let cold = bubble_report(&scene, &record(|t| 301.4 + 5.0 * (t - 0.06))).unwrap();
+        assert!(cold.get("decay_rate_1_s").is_none() && cold.get("h_b_W_m2K").is_none());
+        let note = cold["decay_fit"].as_str().unwrap();
+        assert!(
+            note.contains("1.40 K") && note.contains("under the 5 K"),
+            "{note}"
+        );
+        assert!((cold["bubble_T_at_t0_K"].as_f64().unwrap() - 301.4).abs() < 1e-9);
+        // U_b and u0/U_b do not depend on the temperature.
+        assert!((cold["rise_velocity_m_s"].as_f64().unwrap() - 0.25).abs() < 1e-9);
     }
 }
