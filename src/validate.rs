@@ -246,10 +246,14 @@ fn cut_to(r: &RunData, t_end: f64) -> RunData {
 /// The sensitivity checks: every variant run (another fill height, or a stated change such as
 /// the friction) beside the preset run of the same size, temperature and flux, each with its
 /// own rates (one temperature, so not the lumped Table 4 fit). A check that ends earlier than
-/// the preset run is compared with the preset run cut to the same end time. Writes
+/// the preset run is compared with the preset run cut to the same end time. Another bed
+/// (`_seed<N>`) is no change of the model: it is in the realisation tables instead. Writes
 /// `sensitivity.csv`.
 fn sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
-    let variants: Vec<&RunData> = all.iter().filter(|r| r.variant.is_some()).collect();
+    let variants: Vec<&RunData> = all
+        .iter()
+        .filter(|r| r.variant.as_deref().is_some_and(|v| !is_realisation(v)))
+        .collect();
     if variants.is_empty() {
         return Ok(());
     }

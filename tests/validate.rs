@@ -277,6 +277,12 @@ fn bed_realisations_give_the_scatter_of_their_own_rates() {
     );
     let (text, csv) = report_and_csv(tmp.path(), &camp, "realisations.csv");
     let rows = csv_rows(&csv);
+    // The model change is a sensitivity check; the other beds are not (they are tabled here).
+    let sens = std::fs::read_to_string(tmp.path().join("validation/sensitivity.csv")).unwrap();
+    assert!(
+        sens.contains("_friction0.3,") && !sens.contains("_seed"),
+        "{sens}"
+    );
     assert_eq!(rows.len(), 3, "{csv}");
     let mut rates = Vec::new();
     for (row, (tag, k, _)) in rows.iter().zip(truth) {
