@@ -164,13 +164,7 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
     // Every run needs both unit libraries: look before the first bed is prepared (minutes),
     // not when each run would export its FMUs.
     if !opts.in_process {
-        use fmi2_shell::Unit;
-        for id in [
-            crate::gas::unit::GasUnit::MODEL_IDENTIFIER,
-            crate::dem::unit::DemUnit::MODEL_IDENTIFIER,
-        ] {
-            crate::export::find_library(id).map_err(|e| RunError::Io(e.to_string()))?;
-        }
+        crate::export::check_unit_libraries()?;
     }
     let mut states: Vec<RunState> = runs
         .iter()

@@ -45,6 +45,14 @@ pub fn library_dirs() -> Vec<PathBuf> {
     dirs
 }
 
+/// Both unit libraries are there: checked before anything slow (a bed's preparation) is done
+/// for a run through the FMUs, so a missing `.so` is an error at once, not after minutes.
+pub fn check_unit_libraries() -> Result<(), ExportError> {
+    find_library(<crate::gas::GasUnit as Unit>::MODEL_IDENTIFIER)?;
+    find_library(<crate::dem::DemUnit as Unit>::MODEL_IDENTIFIER)?;
+    Ok(())
+}
+
 /// Path of the built library `lib<id>.so`.
 pub fn find_library(model_identifier: &str) -> Result<PathBuf, ExportError> {
     let lib = format!("lib{model_identifier}.so");

@@ -150,6 +150,9 @@ pub fn make_units(
     out: &Path,
     in_process: bool,
 ) -> Result<Vec<Box<dyn CoSimUnit>>, RunError> {
+    if !in_process {
+        crate::export::check_unit_libraries()?;
+    }
     // The bed is built (settled, fluidised) from `scene` as given: its stages checkpoint every
     // output.checkpoint_interval of wall time (the bed cache keys do not hold the interval).
     let gas_res = unit_resources(scene, "gas")?;

@@ -21,6 +21,19 @@ pub const SEED_TABLE4: [(u32, f64, f64, f64, f64, f64); 5] = [
     (1, 11.7, 8.69, 5.4, 1.6e3, 1.6e3),
     (2, 11.7, 24.17, 15.9, 3.9e3, 3.1e3),
 ];
+/// The seed's Table 4 row for particle size `d` \[mm\] and nozzle mass flux `flux`, if it has one.
+fn seed_table4(d: u32, flux: f64) -> Option<&'static (u32, f64, f64, f64, f64, f64)> {
+    SEED_TABLE4
+        .iter()
+        .find(|s| s.0 == d && (s.1 - flux).abs() < 1e-9)
+}
+
+/// How far a rate `k` (uncertainty `u`, 1/s) lies from the seed's `seed_k` (± `seed_pct` %), in
+/// the sigma that combines the two.
+fn sigmas_from_seed(k: f64, u: f64, seed_k: f64, seed_pct: f64) -> f64 {
+    (k - seed_k) / (u.powi(2) + (seed_k * seed_pct / 100.0).powi(2)).sqrt()
+}
+
 /// Seed Table 3: d mm -> (u0, U_b, u0/U_b).
 pub const SEED_TABLE3: [(u32, f64, f64, f64); 3] =
     [(1, 1.16, 0.8, 1.45), (2, 2.2, 0.5, 4.4), (3, 2.8, 0.4, 7.0)];
@@ -524,22 +537,16 @@ fn lumped_realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(
             );
         }
         let [(km, ksd, n), (im, isd, _)] = rates.each_ref().map(|c| mean_sd(c));
-        let flux_v: f64 = flux.parse().unwrap_or(f64::NAN);
         // The seed's rate with its ±, and how far the beds' mean lies from it in the combined
         // sigma of the seed's ± and the beds' SD.
-        let versus = |m: f64, sd: f64| match SEED_TABLE4
-            .iter()
-            .find(|s| s.0 == *d && (s.1 - flux_v).abs() < 1e-9)
-        {
-            Some(s) => {
-                let sigma = (sd * sd + (s.2 * s.3 / 100.0).powi(2)).sqrt();
-                format!(
-                    "; the seed's {} ± {} %: {:+.1} sigma",
-                    s.2,
-                    s.3,
-                    (m - s.2) / sigma
-                )
-            }
+        let seed = seed_table4(*d, flux.parse().unwrap_or(f64::NAN));
+        let versus = |m: f64, sd: f64| match seed {
+            Some(s) => format!(
+                "; the seed's {} ± {} %: {:+.1} sigma",
+                s.2,
+                s.3,
+                sigmas_from_seed(m, sd, s.2, s.3)
+            ),
             None => String::new(),
         };
         let _ = writeln!(
@@ -661,15 +668,11 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
         )
         .map(|x| x.total())
         .unwrap_or(f64::NAN);
-        let flux_v: f64 = flux.parse().unwrap_or(f64::NAN);
-        let seed = SEED_TABLE4
-            .iter()
-            .find(|s| s.0 == *d && (s.1 - flux_v).abs() < 1e-9);
+        let seed = seed_table4(*d, flux.parse().unwrap_or(f64::NAN));
         let (sk, sp, sh, sdh) =
             seed.map(|s| (s.2, s.3, s.4, s.5))
                 .unwrap_or((f64::NAN, f64::NAN, f64::NAN, f64::NAN));
-        let sigma = ((fit.k_se).powi(2) + (sk * sp / 100.0).powi(2)).sqrt();
-        let diff = (fit.k - sk) / sigma;
+        let diff = sigmas_from_seed(fit.k, fit.k_se, sk, sp);
         let h_seed_k = sk * rho * cp * db / 4.0;
         let _ = writeln!(
             t4,
@@ -679,13 +682,12 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
             100.0 * fit.rel_se()
         );
         let verdict = |k: f64, k_se: f64| {
-            let sigma = (k_se.powi(2) + (sk * sp / 100.0).powi(2)).sqrt();
             if seed.is_none() {
                 "no seed value".to_string()
             } else if (k - sk).abs() <= sk * sp / 100.0 {
                 "yes".to_string()
             } else {
-                format!("no ({:+.1} sigma)", (k - sk) / sigma)
+                format!("no ({:+.1} sigma)", sigmas_from_seed(k, k_se, sk, sp))
             }
         };
         let within = format!(
