@@ -566,6 +566,108 @@ fn lumped_realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(
     std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
 }
 
+/// Table 4's lumped fit for each stated change that ran at two or more temperatures with a
+/// contrast (`_deposition` at 500, 700 and 900 K, say), beside the preset runs' lumped fit over
+/// the same temperatures, every run cut to the group's shortest; the change in percent of the
+/// preset's. A single temperature stays in the sensitivity table alone. Writes
+/// `lumped_sensitivity.csv`.
+fn lumped_sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<(), String> {
+    // (d, flux, fill height, change) -> its runs; other beds and fill heights are not changes.
+    let mut groups: BTreeMap<(u32, String, String, String), Vec<&RunData>> = BTreeMap::new();
+    for r in all {
+        if let Some(v) = r.variant.as_deref() {
+            if bed_seed(Some(v)).is_none() {
+                let key = (
+                    r.d_mm,
+                    format!("{}", r.flux),
+                    format!("{}", r.fill_height),
+                    v.to_string(),
+                );
+                groups.entry(key).or_default().push(r);
+            }
+        }
+    }
+    let mut csv = String::from("d_mm,flux,fill_height_m,run,temperatures,t_last_s,decay_rate_1_s,decay_rate_se_pct,initial_decay_rate_1_s,initial_decay_rate_se_pct\n");
+    let mut any = false;
+    for ((d, flux, h, change), runs) in &groups {
+        let preset_at = |t: u32| {
+            all.iter().find(|r| {
+                r.variant.is_none()
+                    && (r.d_mm, r.t_inj) == (*d, t)
+                    && format!("{}", r.flux) == *flux
+                    && format!("{}", r.fill_height) == *h
+            })
+        };
+        // Temperatures where both the change and the preset carry a contrast.
+        let pairs: Vec<(&RunData, &RunData)> = runs
+            .iter()
+            .filter(|r| decay_series(r).is_some())
+            .filter_map(|r| {
+                Some((
+                    *r,
+                    preset_at(r.t_inj).filter(|b| decay_series(b).is_some())?,
+                ))
+            })
+            .collect();
+        if pairs.len() < 2 {
+            continue;
+        }
+        let mut temps: Vec<u32> = pairs.iter().map(|p| p.0.t_inj).collect();
+        temps.sort_unstable();
+        let t_end = pairs
+            .iter()
+            .flat_map(|(v, b)| [v, b])
+            .map(|r| r.rows.last().map_or(0.0, |x| x[0]))
+            .fold(f64::INFINITY, f64::min);
+        if !any {
+            let _ = writeln!(md, "\n## Table 4 per stated change (each change's lumped fit over the temperatures it ran, beside the preset runs' over the same, every run cut to the group's shortest)\n\n| d (mm) | flux | fill (m) | run | temperatures (K) | to t (s) | whole decay (1/s) | initial drop (1/s) |\n|---|---|---|---|---|---|---|---|");
+            any = true;
+        }
+        let tlist: Vec<String> = temps.iter().map(u32::to_string).collect();
+        let lumped = |changed: bool| {
+            let series: Vec<DecaySeries> = pairs
+                .iter()
+                .filter_map(|p| decay_series(&cut_to(if changed { p.0 } else { p.1 }, t_end)))
+                .collect();
+            let pick = |f: Option<crate::analysis::fit::DecayFit>| {
+                f.map_or((f64::NAN, f64::NAN), |f| (f.k, 100.0 * f.rel_se()))
+            };
+            let (k, kse) = pick(fit_decay(&series, T0, DecayMethod::LogLinear).ok());
+            let (i, ise) = pick(initial_drop(&series));
+            [k, kse, i, ise]
+        };
+        let base = lumped(false);
+        let with = lumped(true);
+        for (run, [k, kse, i, ise], delta) in [
+            ("preset".to_string(), base, None),
+            (change.clone(), with, Some(base)),
+        ] {
+            let _ = writeln!(
+                csv,
+                "{d},{flux},{h},{run},{},{t_end},{k},{kse},{i},{ise}",
+                tlist.join(" ")
+            );
+            let pct = |x: f64, i: usize| {
+                delta.map_or(String::new(), |b| {
+                    format!(" ({:+.1} %)", 100.0 * (x / b[i] - 1.0))
+                })
+            };
+            let _ = writeln!(
+                md,
+                "| {d} | {flux} | {h} | {run} | {} | {t_end:.3} | {k:.2} ± {kse:.1} %{} | {i:.2} ± {ise:.1} %{} |",
+                tlist.join(", "),
+                pct(k, 0),
+                pct(i, 2)
+            );
+        }
+    }
+    if !any {
+        return Ok(());
+    }
+    let f = out.join("lumped_sensitivity.csv");
+    std::fs::write(&f, csv).map_err(|e| format!("{}: {e}", f.display()))
+}
+
 /// Write the report for the runs of `campaign` into `out`; returns the path of results.md.
 pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     let all = read_runs(campaign)?;
@@ -606,6 +708,7 @@ pub fn report(campaign: &Path, out: &Path) -> Result<PathBuf, String> {
     let f = out.join("runs.csv");
     std::fs::write(&f, csv).map_err(|e| io(&f, e))?;
     sensitivity(&all, &mut md, out)?;
+    lumped_sensitivity(&all, &mut md, out)?;
     realisations(&all, &mut md, out)?;
     lumped_realisations(&all, &mut md, out)?;
     // The seed's tables and figures: the preset runs only.

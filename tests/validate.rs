@@ -420,3 +420,62 @@ fn each_bed_gets_its_own_lumped_table4_rate_and_the_beds_their_scatter() {
     );
     assert!(text.contains(&want), "no `{want}` in\n{text}");
 }
+
+/// A stated change run at several temperatures (`_deposition` at 500, 700 and 900 K) gets its
+/// own lumped Table 4 fit beside the preset runs' over the same temperatures, all cut to the
+/// change's end; a change at one temperature, another bed and a 300 K run stay out.
+#[test]
+fn a_change_at_several_temperatures_gets_its_lumped_table4_rate_beside_the_presets() {
+    let tmp = tempfile::tempdir().unwrap();
+    let camp = tmp.path().join("camp");
+    let mut rng = Rng(11);
+    // The preset decays at 10 1/s and runs to 0.5 s, the change at 12 1/s to 0.3 s.
+    for t in [300u32, 500, 700, 900] {
+        let name = format!("scene_b_d3_t{t}_f17.55");
+        fake_run(&camp, &name, t as f64, 10.0, 0.1, true, &mut rng);
+        let name = format!("scene_b_d3_t{t}_f17.55_deposition");
+        fake_run(&camp, &name, t as f64, 12.0, 0.1, false, &mut rng);
+    }
+    for name in [
+        "scene_b_d3_t500_f17.55_friction0.3",
+        "scene_b_d3_t500_f17.55_seed2",
+        "scene_b_d3_t700_f17.55_seed2",
+    ] {
+        fake_run(&camp, name, 500.0, 40.0, 0.1, false, &mut rng);
+    }
+    let (text, csv) = report_and_csv(tmp.path(), &camp, "lumped_sensitivity.csv");
+    let rows = csv_rows(&csv);
+    assert_eq!(rows.len(), 2, "{csv}");
+    let mut got = Vec::new();
+    for (row, (run, k)) in rows.iter().zip([("preset", 10.0), ("deposition", 12.0)]) {
+        assert_eq!(
+            (row[0], row[1], row[2], row[3], row[4]),
+            ("3", "17.55", "0.3", run, "500 700 900"),
+            "{row:?}"
+        );
+        assert!(
+            (row[5].parse::<f64>().unwrap() - 0.3).abs() < 1e-9,
+            "{row:?}"
+        );
+        let v: Vec<f64> = row[6..10].iter().map(|x| x.parse().unwrap()).collect();
+        for (rate, se_pct) in [(v[0], v[1]), (v[2], v[3])] {
+            assert!(
+                (rate - k).abs() <= 3.0 * rate * se_pct / 100.0,
+                "{run}: {rate} ± {se_pct} % vs {k}"
+            );
+        }
+        got.push(v);
+    }
+    // The change's row gives its distance from the preset's in percent.
+    let want = format!(
+        "| 3 | 17.55 | 0.3 | deposition | 500, 700, 900 | 0.300 | {:.2} ± {:.1} % ({:+.1} %) | {:.2} ± {:.1} % ({:+.1} %) |",
+        got[1][0],
+        got[1][1],
+        100.0 * (got[1][0] / got[0][0] - 1.0),
+        got[1][2],
+        got[1][3],
+        100.0 * (got[1][2] / got[0][2] - 1.0)
+    );
+    assert!(text.contains(&want), "no `{want}` in\n{text}");
+    assert!(!csv.contains("friction") && !csv.contains("seed"), "{csv}");
+}
