@@ -234,6 +234,17 @@ fn initial_drop(series: &[DecaySeries]) -> Option<crate::analysis::fit::DecayFit
     crate::analysis::fit::fit_decay_points(&early, DecayMethod::LogLinear).ok()
 }
 
+/// Table 4's lumped fit of several runs' series: (whole decay \[1/s\], its se in percent;
+/// initial drop, its se in percent), NaN where there is no fit.
+fn lumped_rates(series: &[DecaySeries]) -> [f64; 4] {
+    let pick = |f: Option<crate::analysis::fit::DecayFit>| {
+        f.map_or((f64::NAN, f64::NAN), |f| (f.k, 100.0 * f.rel_se()))
+    };
+    let (k, kse) = pick(fit_decay(series, T0, DecayMethod::LogLinear).ok());
+    let (i, ise) = pick(initial_drop(series));
+    [k, kse, i, ise]
+}
+
 /// One run's own rates: (whole decay, its relative se; initial drop, its relative se), NaN
 /// where there is no fit.
 fn own_rates(r: &RunData) -> [f64; 4] {
@@ -513,11 +524,7 @@ fn lumped_realisations(all: &[RunData], md: &mut String, out: &Path) -> Result<(
                 .filter(|r| temps.contains(&r.t_inj))
                 .filter_map(|r| decay_series(&cut_to(r, t_end)))
                 .collect();
-            let pick = |f: Option<crate::analysis::fit::DecayFit>| {
-                f.map_or((f64::NAN, f64::NAN), |f| (f.k, 100.0 * f.rel_se()))
-            };
-            let (k, kse) = pick(fit_decay(&series, T0, DecayMethod::LogLinear).ok());
-            let (i, ise) = pick(initial_drop(&series));
+            let [k, kse, i, ise] = lumped_rates(&series);
             rates[0].push(k);
             rates[1].push(i);
             let bed = if *seed == crate::presets::SCENE_B_SEED {
@@ -629,12 +636,7 @@ fn lumped_sensitivity(all: &[RunData], md: &mut String, out: &Path) -> Result<()
                 .iter()
                 .filter_map(|p| decay_series(&cut_to(if changed { p.0 } else { p.1 }, t_end)))
                 .collect();
-            let pick = |f: Option<crate::analysis::fit::DecayFit>| {
-                f.map_or((f64::NAN, f64::NAN), |f| (f.k, 100.0 * f.rel_se()))
-            };
-            let (k, kse) = pick(fit_decay(&series, T0, DecayMethod::LogLinear).ok());
-            let (i, ise) = pick(initial_drop(&series));
-            [k, kse, i, ise]
+            lumped_rates(&series)
         };
         let base = lumped(false);
         let with = lumped(true);
