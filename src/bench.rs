@@ -1,6 +1,8 @@
 //! `hotbed bench ...`: benchmarks that print figures (nothing here is asserted).
 
 pub mod coupled;
+pub mod dem;
+pub mod gas;
 pub mod precision;
 pub mod skips;
 pub mod stability;
@@ -9,7 +11,7 @@ use crate::run::{run_scene, Frame, RunOptions};
 
 /// `hotbed bench gas`: time per fluid step and ICCG iterations per solve.
 pub fn gas() -> Result<(), String> {
-    crate::gas::bench::bench(200, true);
+    crate::bench::gas::bench(200, true);
     Ok(())
 }
 
@@ -20,7 +22,7 @@ pub struct DemChoices<'a> {
     pub isa: &'a str,
     pub tangential: &'a str,
     /// Print the host's ceiling for each thread count above 1 (see
-    /// [`crate::dem::bench::independent_ceiling`]).
+    /// [`crate::bench::dem::independent_ceiling`]).
     pub ceiling: bool,
 }
 
@@ -81,14 +83,14 @@ pub fn dem(
     if let Some(dir) = liggghts_data {
         std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
         for &n in particles {
-            let (scene, bed) = crate::dem::bench::bench_bed(n).map_err(|e| e.to_string())?;
+            let (scene, bed) = crate::bench::dem::bench_bed(n).map_err(|e| e.to_string())?;
             let f = dir.join(format!("bed_{n}.data"));
             let size = [scene.domain.lx, scene.domain.ly, scene.domain.lz];
-            crate::dem::bench::write_liggghts_data(&f, &bed, size).map_err(|e| e.to_string())?;
+            crate::bench::dem::write_liggghts_data(&f, &bed, size).map_err(|e| e.to_string())?;
             println!("wrote {} ({} particles)", f.display(), bed.len());
         }
     }
-    crate::dem::bench::print_bench(
+    crate::bench::dem::print_bench(
         particles,
         threads,
         steps,

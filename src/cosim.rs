@@ -49,9 +49,9 @@
 //! [`crate::interrupt::STOP_GRACE`] later is cut short by the units themselves.
 
 use crate::master::coupling::{Connections, System};
-use crate::master::schemes::scheme_from_name;
 use crate::master::unit::{base_name, blocks, resolve, Block, CoSimUnit};
 use crate::master::MasterError;
+use crate::schemes::scheme_from_name;
 use modeldescription::{BaseType, Causality};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -677,7 +677,7 @@ pub fn run_system(
         u.exit_init().map_err(|e| format!("{file}: {e}"))?;
     }
     // Units sharing a declared gas property (hotbed's gas and DEM) must agree on it.
-    crate::interface::check_shared(&mut sys.units).map_err(|e| format!("{file}: {e}"))?;
+    crate::shared::check_shared(&mut sys.units).map_err(|e| format!("{file}: {e}"))?;
     let cols = columns(&file, &sys.units, &spec.record)?;
     // Streamed: memory stays small however many rows.
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;

@@ -326,12 +326,15 @@ pub fn dem_resources(scene: &Scene) -> Result<Resources, ExportError> {
             f64::INFINITY
         },
         stop_after: None,
+        signal: crate::interrupt::requested_name,
     };
     let files = bed_files(scene);
     let settled = cached_or_build(&files.settled, || {
         let ck = stage(files.settling.clone());
-        let bed = crate::dem::bed::build_bed_resumable(scene, None, Some(&ck))
-            .map_err(|e| unit(e.to_string()))?;
+        let bed = crate::dem::bed::build_bed_resumable(scene, None, Some(&ck), &|m| {
+            eprintln!("hotbed: {m}")
+        })
+        .map_err(|e| unit(e.to_string()))?;
         Ok((bed, None))
     })?;
     let (Some(p), Some((prepared, preparing))) = (

@@ -10,9 +10,7 @@
 //! Temporary folders are [`TempDir`]s: unpredictable names (the `tempfile` crate), removed on
 //! drop (every error path) and by the signal watcher.
 
-use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicI32, AtomicUsize, Ordering};
-use std::sync::Mutex;
 
 /// How long a step running when the first signal arrives may go on before its units are asked
 /// to end it at once ([`fmi2_shell::stop`]): steps shorter than this end as they would (the
@@ -25,8 +23,6 @@ static SIGNAL: AtomicI32 = AtomicI32::new(0);
 /// How many stepping loops poll [`requested`] (then a signal stops them at the next step):
 /// a count, since a run's loop may hold a guard while a bed is prepared inside it.
 static POLLED: AtomicUsize = AtomicUsize::new(0);
-/// Temporary folders to remove if the process is stopped by a signal.
-static TEMP_DIRS: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
 
 /// Install the SIGINT/SIGTERM watcher (idempotent enough: call once, from `main`).
 pub fn install() -> std::io::Result<()> {
@@ -55,7 +51,7 @@ pub fn install() -> std::io::Result<()> {
                         });
                     continue;
                 }
-                remove_temp_dirs();
+                fmi2_master::tempdir::remove_all();
                 eprintln!("hotbed: {} received: stopped", name(sig));
                 std::process::exit(128 + sig);
             }
@@ -69,6 +65,11 @@ pub fn requested() -> Option<i32> {
         0 => None,
         s => Some(s),
     }
+}
+
+/// The name of the signal received, if any (a [`crate::dem::bed::StageCheckpoints::signal`]).
+pub fn requested_name() -> Option<&'static str> {
+    requested().map(name)
 }
 
 /// Name of a signal number.
@@ -102,115 +103,4 @@ impl Drop for PollGuard {
     }
 }
 
-fn remove_temp_dirs() {
-    let dirs = match TEMP_DIRS.lock() {
-        Ok(mut d) => std::mem::take(&mut *d),
-        Err(p) => std::mem::take(&mut *p.into_inner()),
-    };
-    for d in dirs {
-        let _ = std::fs::remove_dir_all(d);
-    }
-}
-
-/// A temporary folder with an unpredictable name under the system temp folder, removed on drop
-/// and when a signal stops the process.
-#[derive(Debug)]
-pub struct TempDir {
-    dir: Option<tempfile::TempDir>,
-    path: PathBuf,
-}
-
-impl TempDir {
-    /// A new folder named `<prefix><random>`.
-    pub fn new(prefix: &str) -> std::io::Result<TempDir> {
-        let dir = tempfile::Builder::new().prefix(prefix).tempdir()?;
-        let path = dir.path().to_path_buf();
-        if let Ok(mut d) = TEMP_DIRS.lock() {
-            d.push(path.clone());
-        }
-        Ok(TempDir {
-            dir: Some(dir),
-            path,
-        })
-    }
-
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        if let Ok(mut d) = TEMP_DIRS.lock() {
-            d.retain(|p| p != &self.path);
-        }
-        if let Some(d) = self.dir.take() {
-            let _ = d.close();
-        }
-    }
-}
-
-/// The name prefix of this process's temporary folders under the system temp folder:
-/// `hotbed-<pid>-<what>-` (unpacked FMUs, staged resources). The first call sweeps the
-/// folders of processes that are gone ([`sweep_dead_temp`]).
-pub fn temp_prefix(what: &str) -> String {
-    static SWEPT: std::sync::Once = std::sync::Once::new();
-    SWEPT.call_once(|| {
-        sweep_dead_temp();
-    });
-    format!("hotbed-{}-{what}-", std::process::id())
-}
-
-/// The kinds of folder [`temp_prefix`] is called for (the sweep touches no other name).
-const TEMP_KINDS: [&str; 3] = ["fmu", "export", "start"];
-
-/// The pid in a temporary folder's name `hotbed-<pid>-<kind>-...` made by [`temp_prefix`].
-fn temp_pid(name: &str) -> Option<i32> {
-    let mut parts = name.strip_prefix("hotbed-")?.splitn(3, '-');
-    let digits = parts.next()?;
-    let kind = parts.next()?;
-    parts.next()?;
-    if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
-        return None;
-    }
-    if !TEMP_KINDS.contains(&kind) {
-        return None;
-    }
-    digits.parse().ok().filter(|&p| p > 0)
-}
-
-/// Whether process `pid` exists (a zombie not yet reaped counts).
-fn process_alive(pid: i32) -> bool {
-    // SAFETY: signal 0 only checks that the process exists and may be signalled.
-    if unsafe { libc::kill(pid, 0) } == 0 {
-        return true;
-    }
-    std::io::Error::last_os_error().raw_os_error() != Some(libc::ESRCH)
-}
-
-/// Remove the temporary folders (`hotbed-<pid>-...`, see [`temp_prefix`]) of processes that
-/// are gone, so a run killed with SIGKILL does not leave its unpacked FMUs in the temp folder
-/// for good. Returns what was removed.
-pub fn sweep_dead_temp() -> Vec<PathBuf> {
-    let own = std::process::id() as i32;
-    let mut removed = Vec::new();
-    let Ok(rd) = std::fs::read_dir(std::env::temp_dir()) else {
-        return removed;
-    };
-    for e in rd.flatten() {
-        let name = e.file_name();
-        let Some(pid) = name.to_str().and_then(temp_pid) else {
-            continue;
-        };
-        // Folders only (never through a link), of processes that are gone.
-        let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
-        if pid == own || !is_dir || process_alive(pid) {
-            continue;
-        }
-        let p = e.path();
-        if std::fs::remove_dir_all(&p).is_ok() {
-            removed.push(p);
-        }
-    }
-    removed
-}
+pub use fmi2_master::tempdir::{sweep_dead_temp, temp_prefix, TempDir};

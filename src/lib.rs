@@ -7,27 +7,25 @@
 //! [`report`] analyses it ([`analysis`], [`plot`]).
 
 pub mod analysis;
-pub mod atomic;
 pub mod bench;
 pub mod campaign;
 pub mod checkpoint;
 pub mod cosim;
-pub mod dem;
 pub mod export;
-pub mod gas;
-pub mod grid;
-pub mod hashed;
-pub mod interface;
 pub mod interrupt;
-pub mod master;
 pub mod plot;
 pub mod prepare;
 pub mod presets;
 pub mod report;
 pub mod run;
-pub mod scene;
+pub mod schemes;
+pub mod shared;
 pub mod ssp;
-pub mod stages;
-pub mod start_values;
-pub mod units;
 pub mod validate;
+
+// The layers below, by the names the application and its users know them.
+pub use fmi2_master as master;
+pub use hotbed_dem as dem;
+pub use hotbed_gas as gas;
+pub use hotbed_model::{atomic, grid, hashed, interface, properties, scene, start_values, units};
+pub use hotbed_stages as stages;

@@ -9,10 +9,10 @@ use crate::grid::Grid;
 use crate::master::coupling::{Connections, System};
 use crate::master::fmu::Fmu;
 use crate::master::inprocess::InProcess;
-use crate::master::schemes::scheme_from_name;
 use crate::master::unit::{real_blocks, vr_of, CoSimUnit, FmuUnit};
 use crate::master::{FmuInstance, MasterError};
 use crate::scene::Scene;
+use crate::schemes::scheme_from_name;
 use crate::stages::Stage;
 use modeldescription::BaseType;
 use std::path::{Path, PathBuf};
@@ -502,7 +502,7 @@ pub fn run_units(
         u.exit_init()?;
     }
     // Units that share a gas property (viscosity, conductivity, cp) must agree on it.
-    crate::interface::check_shared(&mut sys.units).map_err(RunError::Io)?;
+    crate::shared::check_shared(&mut sys.units).map_err(RunError::Io)?;
     let mut scheme = scheme_from_name(&scene.coupling.scheme, &sys.units, &scene.coupling)?;
     let h = scene.macro_step();
     let n_steps = macro_steps(scene.time.t_end, h);
@@ -1060,10 +1060,7 @@ impl Progress {
 }
 
 /// Seconds as h:mm:ss.
-pub fn hms(s: f64) -> String {
-    let s = s.max(0.0).round() as u64;
-    format!("{}:{:02}:{:02}", s / 3600, s / 60 % 60, s % 60)
-}
+pub use crate::units::hms;
 
 /// How long ago `p` was last written, as H:MM:SS (0:00:00 if that cannot be told).
 pub fn age(p: &std::path::Path) -> String {

@@ -4,14 +4,14 @@
 #[test]
 #[ignore]
 fn gas_bench() {
-    hotbed::gas::bench::bench(200, true);
+    hotbed::bench::gas::bench(200, true);
 }
 
 /// Only the paper's 30 x 2 x 80 grid (quick profiling run).
 #[test]
 #[ignore]
 fn gas_bench_bubble_grid() {
-    hotbed::gas::bench::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 400);
+    hotbed::bench::gas::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 400);
 }
 
 /// A short run on 30 x 2 x 80 for instruction-count profiling
@@ -19,5 +19,5 @@ fn gas_bench_bubble_grid() {
 #[test]
 #[ignore]
 fn gas_bench_profile() {
-    hotbed::gas::bench::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 40);
+    hotbed::bench::gas::bench_grid([30, 2, 80], [0.21, 0.015, 0.6], 2.5e-5, 40);
 }

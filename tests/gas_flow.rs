@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 mod gas_common;
 use gas_common::{ergun_beta, scene};
-use hotbed::gas::{Coupling, GasSolver};
+use hotbed::gas::{DemFields, GasSolver};
 
 /// Plane Poiseuille flow: periodic in x, walls at z = 0 and H, driven by a body force g_x.
 /// Returns the largest velocity error relative to u_max after reaching the steady state.
@@ -132,7 +132,7 @@ z_max = {{ kind = "pressure_outlet" }}
     ));
     let gas = GasSolver::new(&sc).unwrap();
     let g = *gas.grid();
-    let mut c = Coupling::empty(g.cells());
+    let mut c = DemFields::empty(g.cells());
     let mut eps = vec![0.0; g.cells()];
     for cell in 0..g.cells() {
         let (_, _, k) = g.ijk(cell);

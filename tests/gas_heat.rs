@@ -4,7 +4,7 @@
 
 mod gas_common;
 use gas_common::scene;
-use hotbed::gas::{Coupling, GasSolver};
+use hotbed::gas::{DemFields, GasSolver};
 
 fn closed_box(model: &str, cells: [usize; 3], size: [f64; 3], extra: &str) -> GasSolver {
     let sc = scene(&format!(
@@ -44,7 +44,7 @@ fn diffusion_rate_error(nx: usize) -> f64 {
         "density = 1\nviscosity = 1\nconductivity = 1\ncp = 1\ntemperature = 300\ngravity = [0, 0, 0]\ntolerance = 1e-12",
     );
     let g = *gas.grid();
-    let mut c = Coupling::empty(g.cells());
+    let mut c = DemFields::empty(g.cells());
     c.porosity.iter_mut().for_each(|e| *e = 0.5);
     gas.set_coupling(&c).unwrap();
     let h = 1.0 / nx as f64;
@@ -169,7 +169,7 @@ fn closed_box_conserves_mass_and_enthalpy() {
         "viscosity = 1.8e-5\nconductivity = 0.026\ncp = 1010\ntemperature = 300\ntolerance = 1e-10",
     );
     let g = *gas.grid();
-    let mut c = Coupling::empty(g.cells());
+    let mut c = DemFields::empty(g.cells());
     for cell in 0..g.cells() {
         let (i, _, k) = g.ijk(cell);
         let x = (i as f64 + 0.5) / 8.0;
@@ -224,7 +224,7 @@ fn heated_box_follows_gas_law() {
         "viscosity = 1.8e-5\nconductivity = 0.026\ncp = 1010\ntemperature = 300\ngravity = [0, 0, 0]\ntolerance = 1e-12",
     );
     let g = *gas.grid();
-    let mut c = Coupling::empty(g.cells());
+    let mut c = DemFields::empty(g.cells());
     c.heat_source.iter_mut().for_each(|q| *q = hs);
     gas.set_coupling(&c).unwrap();
     let rho0 = p0 * 0.02896 / (hotbed::gas::R_GAS * t0);

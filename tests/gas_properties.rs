@@ -9,9 +9,9 @@ use hotbed::dem::contact::ContactModel;
 use hotbed::dem::drag::{DragModel, ErgunWenYu};
 use hotbed::dem::linear_spring::LinearSpringDashpot;
 use hotbed::dem::{DemParams, DemSolver, GasFields, Kernel, Particles};
-use hotbed::gas::properties::{sutherland, GasProperties, PropertyLaw};
-use hotbed::gas::{Coupling, GasSolver};
+use hotbed::gas::{DemFields, GasSolver};
 use hotbed::grid::Grid;
+use hotbed::properties::{sutherland, GasProperties, PropertyLaw};
 use hotbed::run::{run_scene, RunOptions};
 use hotbed::scene::{Integrator, Scene};
 
@@ -308,7 +308,7 @@ fn conduction_rate(properties: &str, k: f64, t_mean: f64, k_expect: f64) -> (f64
         WALLS,
     );
     let g = *gas.grid();
-    let mut c = Coupling::empty(g.cells());
+    let mut c = DemFields::empty(g.cells());
     c.porosity.iter_mut().for_each(|e| *e = 0.5);
     gas.set_coupling(&c).unwrap();
     let h = 1.0 / nx as f64;

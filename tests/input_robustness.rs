@@ -139,6 +139,7 @@ fn neighbour_search_on_a_vast_box_does_not_overflow() {
             size: [size, size, size],
             skin: 0.0003,
             d_max: 0.002,
+            full_fixed: false,
         };
         let mut list = NeighbourList::default();
         list.rebuild(&mut p, &g);

@@ -32,9 +32,9 @@ fn check_block(md: &ModelDescription, f: &interface::Field, causality: Causality
             "{}",
             v.name
         );
-        assert_eq!((r.min, r.max), (f.min, f.max), "{}", v.name);
+        assert_eq!((r.min, r.max), (f.fmi_min(), f.fmi_max()), "{}", v.name);
         if let Some(s) = r.start {
-            assert!(f.min.is_none_or(|m| s >= m) && f.max.is_none_or(|m| s <= m));
+            assert!(f.check(s).is_ok(), "{}: start {s}", v.name);
         }
     }
 }

@@ -78,8 +78,7 @@ fn hotbed_series(gas: &Path, dem: &Path, scheme: &str) -> Vec<f64> {
         units,
     };
     let scene = common::tiny();
-    let mut s =
-        hotbed::master::schemes::scheme_from_name(scheme, &sys.units, &scene.coupling).unwrap();
+    let mut s = hotbed::schemes::scheme_from_name(scheme, &sys.units, &scene.coupling).unwrap();
     s.prepare(&mut sys).unwrap();
     let h = scene.macro_step();
     (0..STEPS)

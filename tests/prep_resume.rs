@@ -5,7 +5,8 @@
 
 use hotbed::dem::bed::{build_bed, build_bed_resumable, StageCheckpoints};
 use hotbed::dem::particles::Particles;
-use hotbed::prepare::{prepare, prepare_resumable, Preparation};
+use hotbed::prepare::{prepare, prepare_resumable};
+use hotbed::scene::Preparation;
 use hotbed::scene::Scene;
 use std::path::PathBuf;
 
@@ -37,6 +38,7 @@ fn stage(path: PathBuf, stop_after: Option<u64>) -> StageCheckpoints {
         path,
         interval: f64::INFINITY,
         stop_after,
+        signal: hotbed::dem::bed::no_signal,
     }
 }
 
@@ -48,16 +50,22 @@ fn a_stopped_settling_resumes_bit_for_bit() {
     let file = tmp.path().join("bed.settling");
     // Stopped twice (the second call goes on from the first's step 300), then to the end.
     for (stop, at) in [(300, 300), (500, 800)] {
-        let e = build_bed_resumable(&scene, None, Some(&stage(file.clone(), Some(stop))))
-            .unwrap_err()
-            .to_string();
+        let e = build_bed_resumable(
+            &scene,
+            None,
+            Some(&stage(file.clone(), Some(stop))),
+            &|_| {},
+        )
+        .unwrap_err()
+        .to_string();
         assert!(
             e.contains(&format!("settling stopped by request at step {at} of")),
             "{e}"
         );
         assert!(file.exists(), "no checkpoint after a stop");
     }
-    let resumed = build_bed_resumable(&scene, None, Some(&stage(file.clone(), None))).unwrap();
+    let resumed =
+        build_bed_resumable(&scene, None, Some(&stage(file.clone(), None)), &|_| {}).unwrap();
     same_bed(&whole, &resumed);
     assert!(
         !file.exists(),
@@ -65,12 +73,13 @@ fn a_stopped_settling_resumes_bit_for_bit() {
     );
 
     // A damaged checkpoint is refused and the settling starts over (same bed again).
-    build_bed_resumable(&scene, None, Some(&stage(file.clone(), Some(300)))).unwrap_err();
+    build_bed_resumable(&scene, None, Some(&stage(file.clone(), Some(300))), &|_| {}).unwrap_err();
     let mut bytes = std::fs::read(&file).unwrap();
     let k = bytes.len() / 2;
     bytes[k] ^= 0x40;
     std::fs::write(&file, bytes).unwrap();
-    let again = build_bed_resumable(&scene, None, Some(&stage(file.clone(), None))).unwrap();
+    let again =
+        build_bed_resumable(&scene, None, Some(&stage(file.clone(), None)), &|_| {}).unwrap();
     same_bed(&whole, &again);
 }
 

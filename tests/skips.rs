@@ -5,7 +5,7 @@
 mod common;
 
 use hotbed::bench::skips::{contact_substeps, coupled, isothermal, reduced_scene_a};
-use hotbed::dem::{skips, DemSolver, GasFields};
+use hotbed::dem::{DemSolver, GasFields};
 use std::sync::Mutex;
 
 /// The bench switches are process-wide: tests that run the DEM take turns.
@@ -100,9 +100,8 @@ fn the_fixed_particle_skip_equals_the_full_path() {
     let mut full = skip.clone();
     full.time.dem_substeps = contact_substeps(&skip);
     assert!(full.time.dem_substeps >= 10);
-    skips::set_full_fixed(true);
+    full.particles.skips.fixed_particles = false;
     let a = coupled(&full, "test-fixed-full");
-    skips::set_full_fixed(false);
     let (_, a) = a.unwrap();
     let (_, b) = coupled(&skip, "test-fixed-skip").unwrap();
     for name in ["porosity", "T_gas", "T_solid", "u_z"] {
@@ -118,9 +117,9 @@ fn the_fixed_particle_skip_equals_the_full_path() {
 fn neighbour_rebuilds_at_half_skin_match_rebuilding_every_step() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let s = common::tiny();
-    skips::set_rebuild_every_step(true);
-    let a = coupled(&s, "test-rebuild-every");
-    skips::set_rebuild_every_step(false);
+    let mut every = s.clone();
+    every.particles.skips.half_skin_rebuild = false;
+    let a = coupled(&every, "test-rebuild-every");
     let (_, a) = a.unwrap();
     let (_, b) = coupled(&s, "test-rebuild-half-skin").unwrap();
     // The same contacts; only the order of the force sums differs (the re-sort), so the

@@ -4,12 +4,12 @@
 //!
 //! | skip | full model | skip |
 //! |---|---|---|
-//! | fixed particles | a reduced Scene A whose fixed particles take the full DEM path (neighbour list, contacts, integrator at t_c/10, stencils every step; [`crate::dem::skips::set_full_fixed`]) | the same scene as it runs: no contacts, no motion, stencils once |
+//! | fixed particles | a reduced Scene A whose fixed particles take the full DEM path (neighbour list, contacts, integrator at t_c/10, stencils every step; `particles.skips.fixed_particles = false`) | the same scene as it runs: no contacts, no motion, stencils once |
 //! | energy off | SCENE made isothermal, `gas.energy = true` | `gas.energy = false` |
 //! | constant density | SCENE isothermal, energy off, ideal gas | `constant_density` at the initial density (no equation of state) |
 //! | DEM alone | SCENE coupled | the DEM unit alone, the gas fields held at the gas's initial ones |
 //! | gas alone | SCENE coupled | the gas unit alone, porosity, drag and heat fields held at the DEM's initial ones |
-//! | neighbour rebuilds | SCENE coupled, the list rebuilt every DEM step ([`crate::dem::skips::set_rebuild_every_step`]) | rebuilt only once a particle moved half the skin |
+//! | neighbour rebuilds | SCENE coupled, the list rebuilt every DEM step (`particles.skips.half_skin_rebuild = false`) | rebuilt only once a particle moved half the skin |
 //!
 //! Each pair runs in process, alternating, best wall time of `reps` (the stepping loop only),
 //! single-threaded unless RAYON_NUM_THREADS is set. The difference is the relative L2 (and
@@ -265,14 +265,10 @@ pub fn bench(
     let a = reduced_scene_a()?;
     let mut a_full = a.clone();
     a_full.time.dem_substeps = contact_substeps(&a);
+    a_full.particles.skips.fixed_particles = false;
     let ((ft, ff), (st, sf)) = pair(
         reps,
-        || {
-            crate::dem::skips::set_full_fixed(true);
-            let r = coupled(&a_full, "fixed-full");
-            crate::dem::skips::set_full_fixed(false);
-            r
-        },
+        || coupled(&a_full, "fixed-full"),
         || coupled(&a, "fixed"),
     )?;
     rows.push(SkipRow {
@@ -369,10 +365,9 @@ pub fn bench(
     let ((ft, ff), (st, sf)) = pair(
         reps,
         || {
-            crate::dem::skips::set_rebuild_every_step(true);
-            let r = coupled(&base, "rebuild-every");
-            crate::dem::skips::set_rebuild_every_step(false);
-            r
+            let mut every = base.clone();
+            every.particles.skips.half_skin_rebuild = false;
+            coupled(&every, "rebuild-every")
         },
         || coupled(&base, "rebuild-half-skin"),
     )?;

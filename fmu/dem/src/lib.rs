@@ -1,1 +1,1 @@
-fmi2_shell::export_fmi2!(hotbed::dem::DemUnit);
+fmi2_shell::export_fmi2!(hotbed_dem::DemUnit);

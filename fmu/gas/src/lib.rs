@@ -1,1 +1,1 @@
-fmi2_shell::export_fmi2!(hotbed::gas::GasUnit);
+fmi2_shell::export_fmi2!(hotbed_gas::GasUnit);
