@@ -19,6 +19,7 @@ pub mod presets;
 pub mod report;
 pub mod run;
 pub mod schemes;
+pub mod seed;
 pub mod shared;
 pub mod ssp;
 pub mod validate;

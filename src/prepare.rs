@@ -340,11 +340,11 @@ fn report(
     let area = s.domain.lx * s.domain.ly;
     let g = s.gas.gravity.iter().map(|x| x * x).sum::<f64>().sqrt();
     let t_gas = s.gas.temperature;
-    let rho = crate::report::gas_density(s, t_gas);
+    let rho = s.gas_density(t_gas);
     let mass: f64 = particles.mass.iter().sum();
     let rho_p = s.particles.density;
     let weight = mass * g * (1.0 - rho / rho_p) / area;
-    let u_bg = crate::report::inflow(s).map_or(0.0, |x| x.1);
+    let u_bg = s.inflow().map_or(0.0, |x| x.1);
     let d = s.particles.diameter;
     let mu = s.gas.viscosity;
     let e = porosity.clamp(1e-3, 0.999);

@@ -9,11 +9,9 @@ use crate::analysis::{davidson, packed_bed_1d};
 use crate::grid::Grid;
 use crate::plot::{self, DepthSlice, Series};
 use crate::run::Record;
-use crate::scene::{Bed, Boundary, FluidModel, Scene};
+use crate::scene::{Bed, Scene};
 use serde_json::{json, Value};
 use std::path::Path;
-
-use crate::gas::R_GAS;
 
 /// Bubble columns appended to every time-series row.
 pub const BUBBLE_COLUMNS: [&str; 5] = [
@@ -54,26 +52,6 @@ fn column<'a>(rec: &'a Record, name: &str) -> Option<impl Iterator<Item = (f64, 
     Some(rec.rows.iter().map(move |r| (r.t, r.values[c])))
 }
 
-/// The inflow temperature and superficial velocity through z_min.
-/// The bottom inflow's (temperature \[K\], superficial velocity u_bg \[m/s\]), if it is one.
-pub(crate) fn inflow(scene: &Scene) -> Option<(f64, f64)> {
-    match &scene.gas.boundaries.z_min {
-        Boundary::Inflow {
-            velocity,
-            temperature,
-        } => Some((*temperature, velocity[2])),
-        _ => None,
-    }
-}
-
-/// Gas density at temperature `t` \[kg/m3\] (ideal gas at the reference pressure, or the constant one).
-pub(crate) fn gas_density(scene: &Scene, t: f64) -> f64 {
-    match scene.gas.model {
-        FluidModel::ConstantDensity => scene.gas.density.unwrap_or(1.0),
-        FluidModel::IdealGas => scene.gas.pressure * scene.gas.molar_mass / (R_GAS * t),
-    }
-}
-
 /// Mean of the finite values of layer `k` (all i, j) of a field (NaN if none).
 pub fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
     let (mut s, mut n) = (0.0, 0.0);
@@ -92,7 +70,7 @@ pub fn layer_mean(grid: &Grid, f: &[f64], k: usize) -> f64 {
 /// Scene A's bed for the analytic (Schumann) model at porosity `eps` and superficial velocity
 /// `u_sup` \[m/s\]: gas at the particles' initial temperature, Gunn's h.
 pub fn packed_bed(scene: &Scene, eps: f64, u_sup: f64) -> PackedBed {
-    let rho = gas_density(scene, scene.particles.temperature);
+    let rho = scene.gas_density(scene.particles.temperature);
     let d = scene.particles.diameter;
     let g = &scene.gas;
     PackedBed {
@@ -129,7 +107,7 @@ fn packed_bed_setup(scene: &Scene, rec: &Record) -> Option<PackedBedSetup> {
     else {
         return None;
     };
-    let (t_in, u_sup) = inflow(scene)?;
+    let (t_in, u_sup) = scene.inflow()?;
     let grid = scene.domain.grid();
     let t0 = scene.particles.temperature;
     let z_bed = origin[2] + count[2] as f64 * spacing;
@@ -209,7 +187,7 @@ pub fn packed_bed_report(scene: &Scene, rec: &Record) -> Option<Value> {
 /// Davidson-Harrison side by side.
 pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
     let noz = scene.gas.nozzles.first()?;
-    let (t_bg, u_bg) = inflow(scene)?;
+    let (t_bg, u_bg) = scene.inflow()?;
     let t_sw = noz.switch_time;
     // The seed fits after t0 = 0.2 s for a 0.18 s injection: 0.02 s after the switch.
     let t0 = t_sw + 0.02;
@@ -241,7 +219,7 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
                 out["u0_over_ub_se"] = json!(rs.ratio_se);
                 // The seed's Table 3 value for this particle size, where it has one.
                 let d_mm = scene.particles.diameter * 1e3;
-                if let Some(seed) = crate::validate::SEED_TABLE3
+                if let Some(seed) = crate::seed::SEED_TABLE3
                     .iter()
                     .find(|s| (s.0 as f64 - d_mm).abs() < 1e-6)
                 {
@@ -261,12 +239,12 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
     // log of its theta is noise, and its rate and h_b would be meaningless (even negative, when
     // the particles warm the gas passing through). The same rule as `hotbed validate`'s.
     let contrast = decay.first().map_or(f64::NAN, |r| r.3 - t_bg);
-    if decay.len() >= 3 && decay[0].0 <= t0 && contrast.abs() < crate::validate::MIN_CONTRAST_K {
+    if decay.len() >= 3 && decay[0].0 <= t0 && contrast.abs() < crate::seed::MIN_CONTRAST_K {
         out["bubble_T_at_t0_K"] = json!(decay[0].3);
         out["decay_fit"] = json!(format!(
             "none: at t0 = {t0} s the bubble gas is {contrast:.2} K from the background's {t_bg} K, \
              under the {} K a decay fit needs (it cooled before t0, or the jet is not hot)",
-            crate::validate::MIN_CONTRAST_K
+            crate::seed::MIN_CONTRAST_K
         ));
     } else if decay.len() >= 3 && decay[0].0 <= t0 {
         let series = DecaySeries {
@@ -279,7 +257,7 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
             let d_b = ds.iter().sum::<f64>() / ds.len() as f64;
             let d_se = (ds.iter().map(|d| (d - d_b).powi(2)).sum::<f64>() / ds.len() as f64).sqrt();
             let t_mean = decay.iter().map(|r| r.3).sum::<f64>() / decay.len() as f64;
-            let rho = gas_density(scene, t_mean);
+            let rho = scene.gas_density(t_mean);
             out["decay_rate_1_s"] = json!(fit.k);
             out["decay_rate_se_1_s"] = json!(fit.k_se);
             out["decay_points"] = json!(fit.n);
@@ -305,7 +283,7 @@ pub fn bubble_report(scene: &Scene, rec: &Record) -> Option<Value> {
     if let Ok(umf) = davidson::u_mf_wen_yu(
         scene.particles.diameter,
         scene.particles.density,
-        gas_density(scene, t_bg),
+        scene.gas_density(t_bg),
         scene.gas.viscosity,
         davidson::G,
     ) {

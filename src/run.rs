@@ -478,7 +478,11 @@ pub fn run_units(
     let scene = effective_scene(scene, opts)?;
     let out = out.to_path_buf();
     let grid = scene.domain.grid();
-    let units = crate::master::timed::Timed::all(units);
+    let units = crate::master::timed::Timed::all(units, |u| match u.name() {
+        "gas" => Stage::GasUnitStep,
+        "dem" => Stage::DemUnitStep,
+        _ => Stage::OtherUnitStep,
+    });
     let mut sys = System {
         links: Connections::by_name(&units)?,
         units,

@@ -11,19 +11,11 @@ use crate::analysis::davidson;
 use crate::analysis::fit::DecaySeries;
 use crate::plot::{line_plot_png, Series};
 use crate::presets::SCENE_B_FILL;
+pub use crate::seed::{EPS_MF, MIN_CONTRAST_K, SEED_TABLE3, SEED_TABLE4, T0, THETA_INITIAL};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-/// Seed Table 4: (d mm, flux) -> (A_b h_b / (rho V_b Cp) \[1/s\], its ± \[%\], h_b,sim, h_b,DH
-/// \[W/(m2 K)\]). The seed has no 3 mm row at 11.7 kg/(m2 s).
-pub const SEED_TABLE4: [(u32, f64, f64, f64, f64, f64); 5] = [
-    (1, 17.55, 6.19, 3.4, 1.6e3, 1.6e3),
-    (2, 17.55, 10.51, 2.5, 2.3e3, 3.0e3),
-    (3, 17.55, 41.18, 6.8, 7.3e3, 3.8e3),
-    (1, 11.7, 8.69, 5.4, 1.6e3, 1.6e3),
-    (2, 11.7, 24.17, 15.9, 3.9e3, 3.1e3),
-];
 /// The seed's Table 4 row for particle size `d` \[mm\] and nozzle mass flux `flux`, if it has one.
 fn seed_table4(d: u32, flux: f64) -> Option<&'static (u32, f64, f64, f64, f64, f64)> {
     SEED_TABLE4
@@ -36,20 +28,6 @@ fn seed_table4(d: u32, flux: f64) -> Option<&'static (u32, f64, f64, f64, f64, f
 fn sigmas_from_seed(k: f64, u: f64, seed_k: f64, seed_pct: f64) -> f64 {
     (k - seed_k) / (u.powi(2) + (seed_k * seed_pct / 100.0).powi(2)).sqrt()
 }
-
-/// Seed Table 3: d mm -> (u0, U_b, u0/U_b).
-pub const SEED_TABLE3: [(u32, f64, f64, f64); 3] =
-    [(1, 1.16, 0.8, 1.45), (2, 2.2, 0.5, 4.4), (3, 2.8, 0.4, 7.0)];
-/// Start of the decay fit \[s\] (seed: t0 = 0.2 s).
-pub const T0: f64 = 0.2;
-/// The initial quick drop (seed Section 5: "when the injection is stopped the temperature
-/// initially drops very fast ... the cooling down after the initial quick drop is much
-/// slower"): each series from t0 until theta first falls below this, fitted on its own.
-pub const THETA_INITIAL: f64 = 0.2;
-/// Smallest T_b(t0) - T_bg for a run to enter the decay fit \[K\].
-pub const MIN_CONTRAST_K: f64 = 5.0;
-/// Emulsion porosity for u0 = u_bg / eps_mf (seed: 0.5).
-pub const EPS_MF: f64 = 0.5;
 
 /// One run of the campaign, as read back.
 #[derive(Clone, Debug)]
@@ -186,7 +164,7 @@ pub fn read_runs(campaign: &Path) -> Result<Vec<RunData>, String> {
 }
 
 fn u_bg(scene: &crate::scene::Scene) -> f64 {
-    crate::report::inflow(scene).map_or(f64::NAN, |x| x.1)
+    scene.inflow().map_or(f64::NAN, |x| x.1)
 }
 
 /// The decay series of one run: from the last sample with a bubble at or before T0 on.

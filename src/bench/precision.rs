@@ -216,7 +216,7 @@ pub fn schumann_bed(scene: &Scene) -> Result<(PackedBed, [f64; 4]), String> {
     else {
         return Err("not a cubic-lattice bed".into());
     };
-    let (t_in, u_sup) = report::inflow(scene).ok_or("Scene A needs an inflow at z_min")?;
+    let (t_in, u_sup) = scene.inflow().ok_or("Scene A needs an inflow at z_min")?;
     let d = scene.particles.diameter;
     let n = (count[0] * count[1] * count[2]) as f64;
     let lz = count[2] as f64 * spacing;
@@ -535,7 +535,7 @@ pub fn scene_b_errors(scene: &Scene, frame: &Frame, reference: &Frame) -> [f64; 
     let noz = report::nozzle_exit(scene);
     let b = report::bubble_values(&grid, &frame.porosity, &frame.t_gas, noz);
     let br = report::bubble_values(&grid, &reference.porosity, &reference.t_gas, noz);
-    let t_bg = report::inflow(scene).map(|x| x.0).unwrap_or(t0);
+    let t_bg = scene.inflow().map(|x| x.0).unwrap_or(t0);
     let (e_d, e_t) = match (b[0] > 0.5, br[0] > 0.5) {
         (_, false) => (f64::NAN, f64::NAN),
         (false, true) => (1.0, 1.0),
@@ -612,7 +612,7 @@ pub fn scene_b_sweep(
         it.iter().max().unwrap_or(&0),
         rec.wall_seconds,
         base.gas.temperature,
-        report::inflow(&base)
+        base.inflow()
             .map(|x| x.0)
             .unwrap_or(base.gas.temperature),
         base.output.snapshot_times,

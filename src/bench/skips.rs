@@ -311,7 +311,7 @@ pub fn bench(
     // Constant density (no equation of state), isothermal, energy off in both.
     let mut cd = iso_off.clone();
     cd.gas.model = FluidModel::ConstantDensity;
-    cd.gas.density = Some(crate::report::gas_density(&iso_off, t0));
+    cd.gas.density = Some(iso_off.gas_density(t0));
     cd.name = format!("{} (constant density)", iso.name);
     let ((ft, ff), (st, sf)) = pair(
         reps,

@@ -74,7 +74,7 @@ pub fn section(runs: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
         let u_mf = {
             // Wen & Yu at the background gas (the emulsion's), as the preparation reports it.
             let (mu, d) = (sc.gas.viscosity, sc.particles.diameter);
-            let rho = crate::report::gas_density(sc, sc.gas.temperature);
+            let rho = sc.gas_density(sc.gas.temperature);
             let ar = rho * (sc.particles.density - rho) * G * d.powi(3) / (mu * mu);
             ((33.7f64.powi(2) + 0.0408 * ar).sqrt() - 33.7) * mu / (rho * d)
         };

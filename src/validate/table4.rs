@@ -219,7 +219,7 @@ pub fn section(runs: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
                 .collect();
             all.iter().sum::<f64>() / all.len().max(1) as f64
         };
-        let rho = crate::report::gas_density(scene, t_mean);
+        let rho = scene.gas_density(t_mean);
         let cp = scene.gas.cp;
         let (h, h_se) = crate::analysis::fit::bubble_h(&fit, rho, cp, db, db_se)
             .unwrap_or((f64::NAN, f64::NAN));

@@ -30,13 +30,10 @@ use fmi2_shell::{Causality, Log, Unit, UnitResult, VarSpec, VarTable, VarType, V
 use hotbed_model::interface::{
     self, DemToGas, GasToDem, SharedProperty, Start, DEM_TO_GAS, GAS_TO_DEM,
 };
-use hotbed_model::scene::{FluidModel, Scene};
+use hotbed_model::scene::Scene;
 use hotbed_stages::Stage;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
-
-/// Universal gas constant \[J/(mol K)\].
-const R_GAS: f64 = 8.314_462_618;
 
 // The table's layout (declaration order): the coupling blocks of hotbed_model::interface
 // (inputs GasToDem, outputs DemToGas), n_particles, the scalars, the parameters, output_dir,
@@ -313,10 +310,7 @@ fn table(
 /// Start gas fields from the scene.
 fn start_inputs(scene: &Scene) -> GasFields {
     let g = &scene.gas;
-    let rho = match g.model {
-        FluidModel::ConstantDensity => g.density.unwrap_or(1.0),
-        FluidModel::IdealGas => g.pressure * g.molar_mass / (R_GAS * g.temperature),
-    };
+    let rho = scene.gas_density(g.temperature);
     GasFields::uniform(
         scene.domain.grid().cells(),
         g.initial_velocity,

@@ -40,8 +40,7 @@ pub use iccg::SolveStats;
 pub use solver::{DemFields, GasSolver, GasState, StepStats};
 pub use unit::GasUnit;
 
-/// Universal gas constant \[J/(mol K)\].
-pub const R_GAS: f64 = 8.314_462_618;
+pub use hotbed_model::properties::R_GAS;
 
 /// Why a gas step or set-up failed. Every variant names the field, cell or system involved.
 #[derive(Debug, Clone, thiserror::Error)]

@@ -14,21 +14,23 @@ pub struct Timed {
 }
 
 impl Timed {
-    /// Wrap a unit; its doStep counts as the gas's or the DEM's by the unit's name.
-    pub fn new(inner: Box<dyn CoSimUnit>) -> Timed {
-        let step = match inner.name() {
-            "gas" => Stage::GasUnitStep,
-            "dem" => Stage::DemUnitStep,
-            _ => Stage::OtherUnitStep,
-        };
+    /// Wrap a unit; its doStep counts as `step`.
+    pub fn new(inner: Box<dyn CoSimUnit>, step: Stage) -> Timed {
         Timed { inner, step }
     }
 
-    /// Every unit of a system, wrapped.
-    pub fn all(units: Vec<Box<dyn CoSimUnit>>) -> Vec<Box<dyn CoSimUnit>> {
+    /// Every unit of a system, wrapped; `step_of` says which stage a unit's doStep counts as
+    /// (the master knows no unit by name: the application does).
+    pub fn all(
+        units: Vec<Box<dyn CoSimUnit>>,
+        step_of: impl Fn(&dyn CoSimUnit) -> Stage,
+    ) -> Vec<Box<dyn CoSimUnit>> {
         units
             .into_iter()
-            .map(|u| Box::new(Timed::new(u)) as Box<dyn CoSimUnit>)
+            .map(|u| {
+                let step = step_of(u.as_ref());
+                Box::new(Timed::new(u, step)) as Box<dyn CoSimUnit>
+            })
             .collect()
     }
 }

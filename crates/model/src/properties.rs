@@ -14,6 +14,9 @@ use serde::{Deserialize, Deserializer, Serialize};
 /// Sutherland's constant of air's viscosity \[K\]: White, Viscous Fluid Flow (Table 1-2,
 /// Sutherland's law for gases), S = 110.4 K for air, the U.S. Standard Atmosphere (1976)
 /// value (rounded to 111 K, mu at 900 K moves by 0.1 %).
+/// Universal gas constant \[J/(mol K)\].
+pub const R_GAS: f64 = 8.314_462_618;
+
 pub const AIR_SUTHERLAND_MU: f64 = 110.4;
 /// Sutherland's constant of air's thermal conductivity \[K\]: White, Viscous Fluid Flow
 /// (Table 1-3, Sutherland's law for the conductivity of gases), S = 194 K for air.

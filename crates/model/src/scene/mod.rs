@@ -713,6 +713,29 @@ impl Scene {
             .fold(self.particles.diameter, f64::max)
     }
 
+    /// The bottom inflow's (temperature \[K\], superficial velocity u_bg \[m/s\]), if z_min is
+    /// an inflow.
+    pub fn inflow(&self) -> Option<(f64, f64)> {
+        match &self.gas.boundaries.z_min {
+            Boundary::Inflow {
+                velocity,
+                temperature,
+            } => Some((*temperature, velocity[2])),
+            _ => None,
+        }
+    }
+
+    /// Gas density at temperature `t` \[kg/m3\]: the ideal gas at the scene's pressure, or the
+    /// constant one.
+    pub fn gas_density(&self, t: f64) -> f64 {
+        match self.gas.model {
+            FluidModel::ConstantDensity => self.gas.density.unwrap_or(1.0),
+            FluidModel::IdealGas => {
+                self.gas.pressure * self.gas.molar_mass / (crate::properties::R_GAS * t)
+            }
+        }
+    }
+
     /// Macro (communication) step \[s\]: the scene's, or one fluid step.
     pub fn macro_step(&self) -> f64 {
         self.coupling.macro_step.unwrap_or(self.time.dt_fluid)
