@@ -12,7 +12,7 @@
 //! the bits of the scalar path (`tests/dem_parallel.rs` checks it on random contacts, and the
 //! solver's state hash is unchanged).
 
-use super::contact::ContactLaw;
+use super::contact_law::ContactLaw;
 use super::vec3::{add, axpy, cross, dot, scale, V3};
 
 /// Per-contact results of the lanes (index q of the block's touching entries).
@@ -226,7 +226,7 @@ fn lanes_loop<L: ContactLaw>(
     [s0, s1, s2]: [&mut [f64]; 3],
     [overlap, d_min]: [&mut [f64]; 2],
 ) {
-    use super::contact::ContactInput;
+    use super::contact_law::ContactInput;
     use super::vec3::sub;
     let n = ii.len();
     let (jj, kk) = (&jj[..n], &kk[..n]);

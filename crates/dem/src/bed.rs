@@ -15,6 +15,8 @@
 
 use super::coupling::Kernel;
 use super::particles::Particles;
+pub use super::size_draw::Rng;
+use super::size_draw::{diameters, mean_volume};
 use super::solver::{DemParams, DemSolver};
 use super::DemError;
 use hotbed_model::scene::{Bed, Packing, Scene};
@@ -30,55 +32,6 @@ pub const DEPOSIT_TEST_FROM: f64 = 0.05;
 pub const BED_RESOURCE: &str = "bed.dat";
 
 pub use hotbed_model::scene::FILL_POROSITY;
-
-/// splitmix64: a tiny deterministic generator for the jitter and the size draw.
-pub struct Rng(pub u64);
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [0, 1).
-    pub fn uniform(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
-/// Diameters of `n` particles from the scene's size distribution (number fractions).
-pub(crate) fn diameters(scene: &Scene, n: usize, rng: &mut Rng) -> Vec<f64> {
-    let dist = &scene.particles.size_distribution;
-    let total: f64 = dist.iter().map(|p| p[1]).sum();
-    if dist.is_empty() || total <= 0.0 {
-        return vec![scene.particles.diameter; n];
-    }
-    (0..n)
-        .map(|_| {
-            let mut u = rng.uniform() * total;
-            for p in dist {
-                if u < p[1] {
-                    return p[0];
-                }
-                u -= p[1];
-            }
-            dist[dist.len() - 1][0]
-        })
-        .collect()
-}
-
-/// Mean particle volume of the scene's size distribution \[m3\].
-fn mean_volume(scene: &Scene) -> f64 {
-    let v = |d: f64| std::f64::consts::PI / 6.0 * d * d * d;
-    let dist = &scene.particles.size_distribution;
-    let total: f64 = dist.iter().map(|p| p[1]).sum();
-    if dist.is_empty() || total <= 0.0 {
-        v(scene.particles.diameter)
-    } else {
-        dist.iter().map(|p| p[1] * v(p[0])).sum::<f64>() / total
-    }
-}
 
 /// A jittered simple-cubic lattice of `n` particles from the box bottom up, spacing 1.1 d_max,
 /// jitter up to 0.025 d_max per coordinate (never overlapping).

@@ -23,8 +23,8 @@
 //! about what dropping the lattice does, and the bed it gives stays looser than the lattice's
 //! once fluidised (see README, *How a `fill` bed starts*).
 
-use super::bed::{diameters, Rng};
 use super::particles::Particles;
+use super::size_draw::{diameters, Rng};
 use super::vec3::{add, cross, dot, norm, scale, sub, V3};
 use super::DemError;
 use hotbed_model::scene::Scene;

@@ -8,8 +8,9 @@
 //!   chunks of the parallel pass.
 //! * [`batch`]: the touching contacts of a force block as a structure of arrays, for laws that
 //!   run them lane by lane (SIMD) with the same bits.
-//! * [`contact`] (trait) and [`linear_spring`] (Cundall-Strack spring-dashpot with Coulomb sliding;
-//!   attractive normal forces clipped to zero).
+//! * [`contact_law`] (the trait), [`linear_spring`] (Cundall-Strack spring-dashpot with Coulomb
+//!   sliding; attractive normal forces clipped to zero), [`liggghts_history`] (the same with
+//!   LIGGGHTS's tangential history) and [`contact`] (the laws a solver picks from).
 //! * [`isa`]: the force pass compiled for the baseline target and for x86-64-v3 (AVX2, FMA),
 //!   chosen at run time, the same bits.
 //! * [`drag`] (trait, Ergun/Wen-Yu) and [`heat`] (Gunn, exponential-exact temperature step).
@@ -18,6 +19,7 @@
 //! * [`solver`]: [`DemSolver`], forces (each pair force applied to both particles, even chunks
 //!   then odd ones: the same bits for any thread count), the Euler and velocity-Verlet
 //!   integrators fused into the force pass, sub-stepping, cached kernel stencils.
+//! * [`size_draw`]: the deterministic generator and the diameter draw both fills use.
 //! * [`deposit`]: a random packing by sequential deposition (drop and roll), the fast fill.
 //! * [`bed`]: filling, lattices, saving and loading beds (`bed.dat` in an FMU's resources).
 //! * [`unit`]: [`DemUnit`], the FMI co-simulation unit `hotbed_dem`.
@@ -26,6 +28,7 @@
 pub mod batch;
 pub mod bed;
 pub mod contact;
+pub mod contact_law;
 pub mod coupling;
 pub mod deposit;
 pub mod drag;
@@ -35,6 +38,7 @@ pub mod liggghts_history;
 pub mod linear_spring;
 pub mod neighbour;
 pub mod particles;
+pub mod size_draw;
 pub mod solver;
 pub mod unit;
 pub mod vec3;

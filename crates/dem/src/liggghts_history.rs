@@ -14,7 +14,7 @@
 //! and takes the Coulomb test on the spring force alone. While the contact plane does not turn
 //! and the contact sticks the two laws are the same.
 
-use super::contact::{ContactInput, ContactLaw};
+use super::contact_law::{ContactInput, ContactLaw};
 use super::linear_spring::LinearSpringDashpot;
 use super::vec3::{axpy, dot, norm2, scale, V3};
 use serde::{Deserialize, Serialize};

@@ -17,7 +17,7 @@
 //! restitution is larger than e_n (see [`LinearSpringDashpot::clipped_restitution`]) and the
 //! force ends a little before the overlap vanishes.
 
-use super::contact::{ContactInput, ContactLaw};
+use super::contact_law::{ContactInput, ContactLaw};
 use super::vec3::{axpy, dot, norm2, scale, V3};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
