@@ -136,9 +136,12 @@ pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
         .map(|(k, r)| {
             let scene = scene_of(r, opts);
             let dir = opts.out.join(&r.name);
-            let planned = crate::run::macro_steps(scene.time.t_end, scene.macro_step());
+            let planned = crate::record::macro_steps(scene.time.t_end, scene.macro_step());
             let what = if let Some((done, _, wall)) = finished(&dir) {
-                format!("finished, {done} macro steps in {}", crate::run::hms(wall))
+                format!(
+                    "finished, {done} macro steps in {}",
+                    crate::units::hms(wall)
+                )
             } else if let Some((step, at)) =
                 crate::checkpoint::list(&dir.join(crate::checkpoint::DIR))
                     .into_iter()
@@ -149,7 +152,7 @@ pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
                      {} s, written {} ago)",
                     step as f64 * scene.macro_step(),
                     scene.time.t_end,
-                    crate::run::age(&at)
+                    crate::outdir::age(&at)
                 )
             } else {
                 format!("pending; {}", crate::export::bed_status(&scene))
@@ -160,7 +163,11 @@ pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
 }
 
 /// Names a run may not have: the campaign's own files in its folder.
-const RESERVED: [&str; 3] = ["campaign.json", "campaign.json.tmp", crate::run::LOCK_FILE];
+const RESERVED: [&str; 3] = [
+    "campaign.json",
+    "campaign.json.tmp",
+    crate::outdir::LOCK_FILE,
+];
 
 /// Every run's name is one path component (its folder stays inside the campaign folder) and
 /// no two runs share a name (they would share a folder). Errors name the run(s).
@@ -204,13 +211,13 @@ pub fn check_names(runs: &[CampaignRun]) -> Result<(), String> {
 
 /// Run (or continue) the campaign. A run that fails is recorded and the campaign goes on; a
 /// signal stops the campaign at once (the run in progress keeps its final checkpoint). The
-/// campaign folder is locked for the whole campaign ([`crate::run::lock_out`]).
+/// campaign folder is locked for the whole campaign ([`crate::outdir::lock_out`]).
 pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>, RunError> {
     check_names(runs).map_err(RunError::Io)?;
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RunError::Io(format!("{}: {e}", opts.out.display())))?;
     crate::interrupt::sweep_dead_temp();
-    let _lock = crate::run::lock_out(&opts.out)?;
+    let _lock = crate::outdir::lock_out(&opts.out).map_err(RunError::Io)?;
     // Every run needs both unit libraries: look before the first bed is prepared (minutes),
     // not when each run would export its FMUs.
     if !opts.in_process {
@@ -255,7 +262,7 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
         let resume = !crate::checkpoint::list(&dir.join(crate::checkpoint::DIR)).is_empty();
         if !opts.quiet {
             let eta = if rate_work > 0.0 {
-                crate::run::hms((total_work - done_work) * rate_wall / rate_work)
+                crate::units::hms((total_work - done_work) * rate_wall / rate_work)
             } else {
                 "after the first run".into()
             };
@@ -265,7 +272,7 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
                 runs.len(),
                 r.name,
                 if resume { "resuming" } else { "starting" },
-                crate::run::hms(start.elapsed().as_secs_f64()),
+                crate::units::hms(start.elapsed().as_secs_f64()),
             );
         }
         let ro = RunOptions {
@@ -310,7 +317,7 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
             }
         }
         states[k].macro_steps_planned =
-            crate::run::macro_steps(scene.time.t_end, scene.macro_step()) as u64;
+            crate::record::macro_steps(scene.time.t_end, scene.macro_step()) as u64;
         write_state(&opts.out, &states);
         if stop.is_some() {
             break;

@@ -39,7 +39,7 @@ pub struct MasterState {
     /// (the extrapolating schemes read them).
     pub links: Vec<LinkState>,
     /// Snapshot frames recorded so far.
-    pub frames: Vec<crate::run::Frame>,
+    pub frames: Vec<crate::record::Frame>,
     /// Coupling iterations of every macro step so far.
     pub coupling_iterations: Vec<u32>,
     /// Wall and CPU seconds spent stepping so far, over all invocations \[s\].
@@ -297,7 +297,7 @@ pub fn read(
         .map_err(|_| format!("{}: `{}` is not a number", tpath.display(), ttext.trim()))?;
     let t_end = scene.time.t_end;
     // The last macro step may be shortened to end at t_end.
-    let t_step = crate::run::checkpoint_time(m.step as usize, h, t_end);
+    let t_step = crate::record::checkpoint_time(m.step as usize, h, t_end);
     if !t.is_finite() || t < 0.0 || t > t_end * (1.0 + 1e-12) {
         return Err(format!(
             "{}: time {t} s is outside the run [0, {t_end}] s",

@@ -230,23 +230,7 @@ pub fn bed_cache_dir() -> PathBuf {
     std::env::temp_dir().join("hotbed-beds")
 }
 
-/// Cache key of a scene's `Fill` bed: everything the settled bed depends on (the particle
-/// table, the box and gravity), and nothing else, so changing `t_end`, the coupling or the
-/// output never settles it again.
-pub fn bed_key(scene: &Scene) -> String {
-    let mut key = format!(
-        "bed 2|{}|{}|{:?}",
-        toml::to_string(&scene.particles).unwrap_or_default(),
-        toml::to_string(&scene.domain).unwrap_or_default(),
-        scene.gas.gravity
-    );
-    if crate::dem::bed::settled_in_gas(scene) {
-        key.push_str("|fluidised next");
-    }
-    let mut h = fmi2_shell::hash::Fnv128::default();
-    h.write(key.as_bytes());
-    format!("{:032x}", h.finish())
-}
+pub use crate::prepare::bed_key;
 
 /// The file names in the bed cache of a scene's bed stages: the settled bed and its settling
 /// checkpoint, and, for a pre-fluidised bed, the prepared bed and its fluidising checkpoint.
@@ -417,7 +401,7 @@ pub fn bed_status(scene: &Scene) -> String {
                 "bed settled; fluidising, checkpoint at macro step {step} (t = {:.3} s of bed \
                  time, written {} ago)",
                 step as f64 * scene.macro_step(),
-                crate::run::age(&at)
+                crate::outdir::age(&at)
             );
         }
         if settled.is_file() {
@@ -430,7 +414,7 @@ pub fn bed_status(scene: &Scene) -> String {
     match crate::dem::bed::settling_step(&ck) {
         Some(step) => format!(
             "bed settling, checkpoint at step {step} (written {} ago: {})",
-            crate::run::age(&ck),
+            crate::outdir::age(&ck),
             ck.display()
         ),
         None => "bed not settled yet".into(),

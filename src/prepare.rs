@@ -20,6 +20,24 @@ use crate::scene::{Preparation, Scene};
 use crate::schemes::scheme_from_name;
 use serde::{Deserialize, Serialize};
 
+/// Cache key of a scene's `Fill` bed: everything the settled bed depends on (the particle
+/// table, the box and gravity), and nothing else, so changing `t_end`, the coupling or the
+/// output never settles it again.
+pub fn bed_key(scene: &Scene) -> String {
+    let mut key = format!(
+        "bed 2|{}|{}|{:?}",
+        toml::to_string(&scene.particles).unwrap_or_default(),
+        toml::to_string(&scene.domain).unwrap_or_default(),
+        scene.gas.gravity
+    );
+    if crate::dem::bed::settled_in_gas(scene) {
+        key.push_str("|fluidised next");
+    }
+    let mut h = fmi2_shell::hash::Fnv128::default();
+    h.write(key.as_bytes());
+    format!("{:032x}", h.finish())
+}
+
 /// File name of the preparation report in the DEM FMU's resources.
 pub const REPORT_RESOURCE: &str = "preparation.json";
 
@@ -378,7 +396,7 @@ pub fn prepared_key(scene: &Scene, p: &Preparation) -> String {
     ps.name = String::new();
     ps.description = String::new();
     let mut h = fmi2_shell::hash::Fnv128::default();
-    h.write(crate::export::bed_key(scene).as_bytes());
+    h.write(bed_key(scene).as_bytes());
     h.write(ps.to_toml().as_bytes());
     h.write(toml::to_string(p).unwrap_or_default().as_bytes());
     format!("{:032x}", h.finish())

@@ -8,7 +8,7 @@ use crate::analysis::schumann::{gunn_h, PackedBed, VelocityReading};
 use crate::analysis::{davidson, packed_bed_1d};
 use crate::grid::Grid;
 use crate::plot::{self, DepthSlice, Series};
-use crate::run::Record;
+use crate::record::Record;
 use crate::scene::{Bed, Scene};
 use serde_json::{json, Value};
 use std::path::Path;
@@ -469,7 +469,7 @@ pub fn nozzle_exit(scene: &Scene) -> [f64; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::run::{Record, Row};
+    use crate::record::{Record, Row};
 
     /// A bubble series for the default scene (jet off at 0.04 s, so t0 = 0.06 s): the bubble gas
     /// `t_b(t)` \[K\], 4 cm across, rising at 0.25 m/s.
