@@ -213,7 +213,7 @@ pub fn prepare_resumable(
         Ok((b.first_vr..b.first_vr + b.len as u32).collect())
     };
     let dp_vr = find(0, "pressure_drop")?;
-    let eps_vrs = find(1, "porosity")?;
+    let eps_vrs = find(1, crate::interface::DemToGas::Porosity.name())?;
     let grid = ps.domain.grid();
     let h = ps.macro_step();
     let every = ((p.sample / h).round() as usize).max(1);

@@ -3,6 +3,7 @@
 
 use super::series::{csv_header, csv_line};
 use super::*;
+use crate::interface::{DemToGas, GasToDem};
 
 /// Reads the scalars and fields the run records.
 pub(super) struct Probe {
@@ -38,12 +39,12 @@ impl Probe {
             grid,
             nozzle,
             scalars,
-            porosity: find("porosity"),
-            t_gas: find("T_gas"),
-            heat_source: find("heat_source"),
-            heat_coeff: find("heat_coeff"),
-            u_x: find("u_gas_x"),
-            u_z: find("u_gas_z"),
+            porosity: find(DemToGas::Porosity.name()),
+            t_gas: find(GasToDem::TGas.name()),
+            heat_source: find(DemToGas::HeatSource.name()),
+            heat_coeff: find(DemToGas::HeatCoeff.name()),
+            u_x: find(GasToDem::UGasX.name()),
+            u_z: find(GasToDem::UGasZ.name()),
         })
     }
     pub(super) fn columns(&self) -> Vec<String> {
