@@ -2,7 +2,9 @@
 //! from a name and a scene's `[coupling]` options to a [`fmi2_master::Scheme`]. A new scheme is
 //! its file in the master and one arm here.
 
-use crate::master::schemes::{GaussSeidel, Iterative, Jacobi, Relaxation, Scheme};
+use crate::master::schemes::{
+    Aitken, Constant, GaussSeidel, IqnIls, Iterative, Jacobi, Scheme, Update,
+};
 use crate::master::{CoSimUnit, MasterError};
 
 /// Build a scheme from its name (CLI flag or scene).
@@ -31,13 +33,10 @@ pub fn scheme_from_name(
             Box::new(GaussSeidel::new(vec![index("gas")?, index("dem")?], "gas_first", c.extrapolate))
         }
         "iterative" => {
-            let relax = match c.relaxation.as_str() {
-                "constant" => Relaxation::Constant(c.omega),
-                "aitken" => Relaxation::Aitken(c.omega),
-                "iqn_ils" => Relaxation::IqnIls {
-                    omega: c.omega,
-                    reuse: c.reuse,
-                },
+            let update: Box<dyn Update> = match c.relaxation.as_str() {
+                "constant" => Box::new(Constant::new(c.omega)),
+                "aitken" => Box::new(Aitken::new(c.omega)),
+                "iqn_ils" => Box::new(IqnIls::new(c.omega, c.reuse)),
                 other => {
                     return Err(MasterError::Connection(format!(
                         "coupling.relaxation = \"{other}\": use \"constant\", \"aitken\" or \"iqn_ils\""
@@ -61,7 +60,7 @@ pub fn scheme_from_name(
                     c.omega
                 )));
             }
-            Box::new(Iterative::new(relax, c.tolerance, c.max_iterations))
+            Box::new(Iterative::new(update, c.tolerance, c.max_iterations))
         }
         other => {
             return Err(MasterError::Connection(format!(

@@ -1,15 +1,17 @@
 //! Coupling schemes: how one macro step `[t, t + h]` of a coupled [`System`] is taken. Each
-//! scheme is one small type behind [`Scheme`] in its own file, so a new one (IQN-ILS, say) is
-//! one new file and one line in the application's name table (`hotbed::schemes`).
+//! scheme is one small type behind [`Scheme`] in its own file, so a new one is one new file and
+//! one line in the application's name table (`hotbed::schemes`). The iterative scheme's update
+//! of the interface values is, in the same way, one type behind [`update::Update`] per rule.
 
 mod gauss_seidel;
-pub mod iqn_ils;
 mod iterative;
 mod jacobi;
+pub mod update;
 
 pub use gauss_seidel::GaussSeidel;
-pub use iterative::{Iterative, Relaxation};
+pub use iterative::Iterative;
 pub use jacobi::Jacobi;
+pub use update::{iqn_ils, Aitken, Constant, IqnIls, Update};
 
 use super::coupling::System;
 use super::unit::CoSimUnit;

@@ -1,6 +1,6 @@
 //! IQN-ILS: interface quasi-Newton with an inverse Jacobian from least squares (Degroote,
-//! Bathe & Vierendeels 2009; the default of preCICE), the fourth update of the iterative scheme
-//! beside constant and Aitken relaxation.
+//! Bathe & Vierendeels 2009; the default of preCICE), the third [`Update`] of the iterative
+//! scheme beside constant and Aitken relaxation.
 //!
 //! For the fixed point x = H(x) of the interface values (x: inputs set at t + h, x~ = H(x): the
 //! outputs they produce, r = x~ - x), every iteration after the first adds the column pair
@@ -10,6 +10,7 @@
 //! kept, so after the first steps a macro step starts with a quasi-Newton update instead of a
 //! relaxation. Nearly dependent columns are dropped while the QR factors are built (newest first).
 
+use super::Update;
 use std::collections::VecDeque;
 
 /// The IQN-ILS state: the secant columns of this and past macro steps (workspace of the scheme,
@@ -47,7 +48,7 @@ impl IqnIls {
     }
 
     /// Start a macro step: this step's columns become past ones.
-    pub fn begin_step(&mut self) {
+    fn begin_step(&mut self) {
         let cur = std::mem::take(&mut self.current);
         if !cur.is_empty() && self.reuse > 0 {
             self.past.push_front(cur);
@@ -58,7 +59,7 @@ impl IqnIls {
 
     /// The next input from input `x`, its output `xt` = H(x) and the residual weights `w` (one
     /// per element, 1/scale).
-    pub fn update(&mut self, x: &[f64], xt: &[f64], w: &[f64]) -> Vec<f64> {
+    pub fn quasi_newton(&mut self, x: &[f64], xt: &[f64], w: &[f64]) -> Vec<f64> {
         let r: Vec<f64> = xt.iter().zip(x).map(|(a, b)| a - b).collect();
         if let Some((rp, xtp)) = self.previous.take() {
             let dr: Vec<f64> = r.iter().zip(&rp).map(|(a, b)| a - b).collect();
@@ -137,6 +138,26 @@ impl IqnIls {
     }
 }
 
+impl Update for IqnIls {
+    fn name(&self) -> String {
+        format!("iqn_ils {}, reuse {}", self.omega, self.reuse)
+    }
+    fn reset(&mut self) {
+        self.begin_step();
+    }
+    fn next(&mut self, x: &[f64], r: &[f64], scale: &[f64]) -> Vec<f64> {
+        // The outputs x~ = x + r scale; the residual weights are 1/scale.
+        let xt: Vec<f64> = x
+            .iter()
+            .zip(r)
+            .zip(scale)
+            .map(|((xi, ri), sc)| xi + ri * sc)
+            .collect();
+        let w: Vec<f64> = scale.iter().map(|sc| 1.0 / sc).collect();
+        self.quasi_newton(x, &xt, &w)
+    }
+}
+
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
@@ -181,7 +202,7 @@ mod tests {
                 .collect()
         };
         let mut qn = IqnIls::new(0.5, 0);
-        qn.begin_step();
+        qn.reset();
         let w = vec![1.0; n];
         let mut x = vec![0.0; n];
         let mut evals = 0;
@@ -192,7 +213,7 @@ mod tests {
             if r < 1e-9 || evals > 3 * n {
                 break r;
             }
-            x = qn.update(&x, &xt, &w);
+            x = qn.quasi_newton(&x, &xt, &w);
         };
         assert!(res < 1e-9, "residual {res} after {evals} evaluations");
         assert!(evals <= n + 2, "{evals} evaluations for n = {n}");
@@ -217,14 +238,14 @@ mod tests {
                 .collect()
         };
         let solve = |qn: &mut IqnIls, s: f64| {
-            qn.begin_step();
+            qn.reset();
             let mut x = vec![0.0; n];
             for k in 1..100 {
                 let xt = h(&x, s);
                 if residual(&xt, &x) < 1e-10 {
                     return k;
                 }
-                x = qn.update(&x, &xt, &vec![1.0; n]);
+                x = qn.quasi_newton(&x, &xt, &vec![1.0; n]);
             }
             100
         };
