@@ -48,6 +48,10 @@ enum Command {
         /// a unit as in scene files: `600`, `1s`, `"10 min"`.
         #[arg(long, value_parser = hotbed::units::parse_time_arg)]
         checkpoint_interval: Option<f64>,
+        /// Also write animation.gif: porosity and gas temperature side by side, one colour
+        /// scale per field, a frame every 1/100 of the run (at least every series row).
+        #[arg(long)]
+        animate: bool,
     },
     /// Write a scene's two FMUs (hotbed_gas.fmu, hotbed_dem.fmu).
     Export {
@@ -260,6 +264,7 @@ fn main() -> ExitCode {
         extrapolate: false,
         resume: None,
         checkpoint_interval: None,
+        animate: false,
     }) {
         Command::Run {
             scene,
@@ -271,6 +276,7 @@ fn main() -> ExitCode {
             extrapolate,
             resume,
             checkpoint_interval,
+            animate,
         } => (|| {
             let mut s = hotbed::presets::load(scene.as_deref().unwrap_or("default"))
                 .map_err(|e| e.to_string())?;
@@ -286,6 +292,7 @@ fn main() -> ExitCode {
                 resume,
                 checkpoint_interval,
                 refuse_overwrite: true,
+                animate,
                 ..Default::default()
             };
             println!("hotbed: running scene `{}` ({})", s.name, s.description);

@@ -17,6 +17,9 @@ pub struct Record {
     pub frames: Vec<Frame>,
     /// Last exchanged fields at the end of the run.
     pub last: Option<Frame>,
+    /// Frames for `animation.gif` (`--animate`; this invocation's steps only: a resumed run
+    /// animates from where it resumed).
+    pub animation: Vec<Frame>,
     pub coupling_iterations: Vec<usize>,
     /// Wall and CPU (user + system, all threads) time of the stepping loop \[s\].
     pub wall_seconds: f64,

@@ -75,7 +75,12 @@ pub struct RunOptions {
     /// campaigns set it; library callers that reuse a scratch folder leave it false (the folder
     /// is then overwritten).
     pub refuse_overwrite: bool,
+    /// Record frames for `animation.gif` (see [`ANIMATION_FRAMES`]).
+    pub animate: bool,
 }
+
+/// About how many frames `animate` records over a run (never more often than series rows).
+pub const ANIMATION_FRAMES: f64 = 100.0;
 
 impl RunOptions {
     /// Wall seconds between checkpoints: `--checkpoint-interval`, else the scene's.

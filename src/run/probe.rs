@@ -135,6 +135,22 @@ pub fn write_outputs(
         if let Err(e) = crate::report::plots(scene, rec, out) {
             failed.push(e);
         }
+        if !rec.animation.is_empty() {
+            let frames: Vec<crate::plot::AnimFrame> = rec
+                .animation
+                .iter()
+                .map(|f| crate::plot::AnimFrame {
+                    t: f.t,
+                    porosity: f.porosity.clone(),
+                    t_gas: f.t_gas.clone(),
+                })
+                .collect();
+            let grid = scene.domain.grid();
+            let path = out.join("animation.gif");
+            if let Err(e) = crate::plot::animate_gif(&path, &grid, &frames, grid.n[1] / 2) {
+                failed.push(e);
+            }
+        }
     }
     let mut write_failures = rec.write_failures.clone();
     write_failures.extend(failed.iter().cloned());

@@ -316,6 +316,15 @@ fn step_to_the_end(
     // Snapshots a resumed run already has.
     snapshot_times.retain(|&ts| ts > clock.at(run.n_first) + 0.5 * h);
     let interval = opts.interval(scene);
+    let anim_every = opts.animate.then(|| {
+        let every = clock.t_end / super::ANIMATION_FRAMES;
+        ((every / h).round() as usize).max(clock.series_every)
+    });
+    if anim_every.is_some() {
+        run.rec
+            .animation
+            .push(probe.frame(sys, clock.at(run.n_first))?);
+    }
     let mut last_ck = std::time::Instant::now();
     let _poll = crate::interrupt::PollGuard::new();
     for n in run.n_first..n_steps {
@@ -333,6 +342,10 @@ fn step_to_the_end(
             let row = probe.row(sys, t1)?;
             crate::stages::time(Stage::Output, || run.series.push(&row));
             run.rec.rows.push(row);
+        }
+        if anim_every.is_some_and(|k| (n + 1) % k == 0 || n + 1 == n_steps) {
+            let f = crate::stages::time(Stage::Output, || probe.frame(sys, t1))?;
+            run.rec.animation.push(f);
         }
         while let Some(&ts) = snapshot_times.first() {
             if t1 + 0.5 * h >= ts {
