@@ -12,10 +12,11 @@
 //! **Rise**: a free two-dimensional bubble with a circular nose of radius d_b/2 rises at
 //! 0.5 sqrt(g d_b/2) (Davies & Taylor's nose argument in 2-D); a bubble that fills the channel
 //! is a plane slug, 0.23 sqrt(g W) (Garabedian 1957, W the bed width). d_b and U_b are over the
-//! seed's plateau ([`super::table4::PLATEAU`]).
+//! seed's plateau ([`super::method::PLATEAU`]).
 
-use super::table4::{rise_velocity_in, PLATEAU};
-use super::{plateau_diameter, RunData};
+use super::measures::{plateau_diameter, rise_velocity_in};
+use super::method::PLATEAU;
+use super::runs::RunData;
 use std::fmt::Write as _;
 use std::path::Path;
 

@@ -18,46 +18,30 @@
 //! at later times are less trustworthy", so d_b (Fig. 8, and A_b/V_b of Eq. 26) and U_b (Table 3)
 //! are taken over [`PLATEAU`], 0.25-0.35 s; 0.2-0.6 s is their sensitivity.
 
-use super::{
-    davidson, decay_series_from, plateau_diameter, plateau_diameter_in, seed_table4,
-    sigmas_from_seed, u_bg, RunData, T0,
+pub use super::measures::rise_velocity_in;
+pub use super::method::{primary, window_fit, METHOD, PLATEAU, PLATEAU_SENSITIVITY};
+
+use super::measures::{
+    decay_series_from, initial_drop, plateau_diameter, plateau_diameter_in, seed_table4,
+    sigmas_from_seed, u_bg,
 };
+use super::runs::RunData;
+use crate::analysis::davidson;
 use crate::analysis::fit::{
     fit_decay, fit_decay_points, fit_decay_tail_points, DecayFit, DecayMethod, DecaySeries,
 };
 use crate::plot::{line_plot_png, Series};
+use crate::seed::T0;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// The seed's plateau window \[s\]: d_b (Fig. 8) and U_b (Table 3).
-pub const PLATEAU: (f64, f64) = (0.25, 0.35);
-/// The wider window of the sensitivity \[s\] (to the end of a 0.6 s run).
-pub const PLATEAU_SENSITIVITY: (f64, f64) = (0.2, 0.6);
-/// The primary fit: unweighted least squares on theta.
-pub const METHOD: DecayMethod = DecayMethod::GaussNewton;
 /// The initial-drop windows of the sensitivity table (theta thresholds).
 pub const WINDOWS: [f64; 3] = [0.15, 0.2, 0.3];
 /// The t0 shifts of the sensitivity table \[s\].
 pub const T0_SHIFT: f64 = 0.01;
 /// The coarser samplings of the sensitivity table \[s\].
 pub const SAMPLINGS: [f64; 2] = [0.005, 0.01];
-
-/// Table 4's primary figure: every series lumped, from T0 to its end, by [`METHOD`].
-pub fn primary(series: &[DecaySeries]) -> Option<DecayFit> {
-    fit_decay(series, T0, METHOD).ok()
-}
-
-/// Each series from `t0` until theta first falls below `theta_min`, lumped, by [`METHOD`].
-pub fn window_fit(series: &[DecaySeries], t0: f64, theta_min: f64) -> Option<DecayFit> {
-    let mut early = Vec::new();
-    for s in series {
-        if let Ok(p) = s.normalised(t0) {
-            early.extend(p.into_iter().take_while(|x| x.1 >= theta_min));
-        }
-    }
-    fit_decay_points(&early, METHOD).ok()
-}
 
 /// The samples whose tau is a whole multiple of `dt` \[s\] (the series at a coarser sampling).
 fn decimate(pts: Vec<(f64, f64)>, dt: f64) -> Vec<(f64, f64)> {
@@ -142,19 +126,6 @@ pub fn alternatives(runs: &[&RunData]) -> Vec<Alternative> {
     out
 }
 
-/// U_b \[m/s\]: a line through the bubble centre's height for `window.0 <= t <= window.1`.
-pub fn rise_velocity_in(r: &RunData, window: (f64, f64)) -> f64 {
-    let (t, z): (Vec<f64>, Vec<f64>) = r
-        .rows
-        .iter()
-        .filter(|x| {
-            x[0] >= window.0 - 1e-9 && x[0] <= window.1 + 1e-9 && x[1] > 0.5 && x[3].is_finite()
-        })
-        .map(|x| (x[0], x[3]))
-        .unzip();
-    crate::analysis::bubble::rise_velocity(&t, &z).map_or(f64::NAN, |f| f.slope)
-}
-
 /// Table 4 (primary figure, verdict, h_b), its sensitivity table and Fig. 10, one row per
 /// (size, flux) of the finished preset runs. Writes `table4.csv`, `table4_sensitivity.csv` and
 /// the Fig. 10 PNGs.
@@ -191,7 +162,7 @@ pub fn section(runs: &[RunData], md: &mut String, out: &Path) -> Result<(), Stri
         let Some(fit) = primary(&series) else {
             continue;
         };
-        let (ik, ise) = super::initial_drop(&series)
+        let (ik, ise) = initial_drop(&series)
             .map(|f| (f.k, 100.0 * f.rel_se()))
             .unwrap_or((f64::NAN, f64::NAN));
         // The bubbles of the runs in the fit (a run without contrast, 300 K, has no decay):
