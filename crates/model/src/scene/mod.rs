@@ -491,7 +491,8 @@ pub enum Bed {
         #[serde(deserialize_with = "origin3")]
         origin: [f64; 3],
     },
-    /// A bed saved earlier (`hotbed bed save`), relative to the scene file.
+    /// A bed file (the `bed.dat` format of `hotbed_dem`'s resources, see `docs/scenes.md`),
+    /// relative to the scene file.
     File { path: String },
 }
 
