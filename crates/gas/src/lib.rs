@@ -24,12 +24,9 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod boundary;
-pub mod energy;
 pub mod iccg;
 pub mod layout;
-pub mod momentum;
 pub mod params;
-pub mod pressure;
 pub mod solver;
 pub mod tvd;
 pub mod unit;
@@ -37,6 +34,7 @@ pub mod vtk;
 
 pub use hotbed_model::properties;
 pub use iccg::SolveStats;
+pub use solver::{energy, momentum, pressure};
 pub use solver::{DemFields, GasSolver, GasState, StepStats};
 pub use unit::GasUnit;
 

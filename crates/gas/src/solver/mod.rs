@@ -1,6 +1,5 @@
 //! The gas solver: state, coupling inputs, boundary rules, ghost cells and the step driver.
-//! The three stages of a step live in [`super::energy`], [`super::momentum`] and
-//! [`super::pressure`].
+//! The three stages of a step live in [`energy`], [`momentum`] and [`pressure`].
 //!
 //! Time levels: the energy equation is solved first with the mass fluxes of the previous step
 //! (seed Eq. 21 uses `u^n`). To make it exactly conservative the temperature is paired with the
@@ -10,12 +9,16 @@
 //! fluxes and the interphase heat.
 //!
 //! Files: `state` (the state, step statistics, scratch), `init` (building from a scene),
-//! `ghosts` (boundary rules, ghost cells), `outputs` (fields and totals); this one holds
-//! [`GasSolver`] and the step driver.
+//! `ghosts` (boundary rules, ghost cells), the stages [`energy`], [`momentum`] and
+//! [`pressure`], `outputs` (fields and totals); this one holds [`GasSolver`] and the step
+//! driver.
 
+pub mod energy;
 mod ghosts;
 mod init;
+pub mod momentum;
 mod outputs;
+pub mod pressure;
 mod state;
 
 pub(crate) use state::Work;

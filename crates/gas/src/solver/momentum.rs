@@ -13,12 +13,12 @@
 //! at the mean temperature of the edge's four cells (next to a wall of fixed temperature the
 //! ghosts' mirror makes that the wall's; a ghost cell's own value is never used).
 
-use super::boundary::Normal;
-use super::iccg::SolveStats;
-use super::layout::Layout;
-use super::solver::{GasSolver, MAX_CG};
-use super::tvd::face;
-use super::GasError;
+use super::{GasSolver, MAX_CG};
+use crate::boundary::Normal;
+use crate::iccg::SolveStats;
+use crate::layout::Layout;
+use crate::tvd::face;
+use crate::GasError;
 
 impl GasSolver {
     #[inline(never)]

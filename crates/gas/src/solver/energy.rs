@@ -11,12 +11,12 @@
 //! temperature of the face's two cells (on a box face with a fixed temperature the ghost's
 //! mirror makes that the wall's), times the mean of the two cells' `eps k_eff / k_f`.
 
-use super::iccg::SolveStats;
-use super::layout::Layout;
-use super::properties::GasProperties;
-use super::solver::{GasSolver, MAX_CG};
-use super::tvd::face;
-use super::GasError;
+use super::{GasSolver, MAX_CG};
+use crate::iccg::SolveStats;
+use crate::layout::Layout;
+use crate::properties::GasProperties;
+use crate::tvd::face;
+use crate::GasError;
 
 /// eps k_eff / k_f for porosity `eps` (Syamlal and Gidaspow 1985).
 #[inline]

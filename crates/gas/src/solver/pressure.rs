@@ -16,10 +16,10 @@
 //! (plain constraint) and one solve is exact. The new mass is then `(eps rho)^n - dt div F`,
 //! exactly conservative; the density follows from it.
 
-use super::boundary::Normal;
-use super::layout::Layout;
-use super::solver::{GasSolver, StepStats, MAX_CG, MAX_LOOPS};
-use super::GasError;
+use super::{GasSolver, StepStats, MAX_CG, MAX_LOOPS};
+use crate::boundary::Normal;
+use crate::layout::Layout;
+use crate::GasError;
 use hotbed_model::scene::FluidModel;
 
 /// Face classes for the pressure step.
@@ -155,7 +155,7 @@ impl GasSolver {
                         let x = [i, j, k];
                         let (mut diag, mut rhs) = if gas {
                             (
-                                w.eps[c] * mw / (super::R_GAS * s.t[c] * dt * dt),
+                                w.eps[c] * mw / (crate::R_GAS * s.t[c] * dt * dt),
                                 s.mass[c] / (dt * dt),
                             )
                         } else {
