@@ -83,8 +83,8 @@ pub mod vars;
 
 pub use instance::{Instance, MachineState};
 pub use log::{Level, Log};
-pub use modeldesc::{model_description_xml, Experiment, ModelInfo};
-pub use unit::{Unit, UnitResult};
+pub use modeldesc::{Experiment, ModelInfo};
+pub use unit::{model_description_xml, Unit, UnitResult};
 pub use vars::{
     BaseType, Causality, NamingConvention, VarSpec, VarTable, VarType, Variability, VrBlock, VrMap,
 };

@@ -12,7 +12,6 @@
 //! have no direct feedthrough: they are functions of the state at the communication point).
 
 use crate::log::CATEGORIES;
-use crate::unit::Unit;
 use crate::vars::{Causality, NamingConvention, VarTable, VarType, Variability};
 use modeldescription as md;
 
@@ -25,7 +24,7 @@ pub struct ModelInfo {
     pub model_name: String,
     /// `modelIdentifier` (the shared library's file stem).
     pub model_identifier: String,
-    /// `guid` (from [`Unit::guid`]).
+    /// `guid` (from [`crate::Unit::guid`]).
     pub guid: String,
     /// `description`.
     pub description: String,
@@ -316,25 +315,6 @@ impl VarTable {
             .find(|b| b.var == var)
             .map_or(0, |b| b.first)
     }
-}
-
-/// `modelDescription.xml` of a unit: model identifier [`Unit::MODEL_IDENTIFIER`], GUID
-/// [`Unit::guid`], [`NamingConvention::DEFAULT`].
-pub fn model_description_xml<U: Unit>(
-    unit: &U,
-    model_name: &str,
-    description: &str,
-    experiment: Option<Experiment>,
-) -> String {
-    unit.variables()
-        .model_description(
-            model_name,
-            U::MODEL_IDENTIFIER,
-            &unit.guid(),
-            description,
-            experiment,
-        )
-        .to_xml()
 }
 
 #[cfg(test)]

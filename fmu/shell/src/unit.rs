@@ -1,7 +1,9 @@
-//! The one trait a unit implements. Everything FMI-specific (state machine, argument checks,
+//! The one trait a unit implements, and a unit's `modelDescription.xml`
+//! ([`model_description_xml`]). Everything FMI-specific (state machine, argument checks,
 //! value-reference lookup, logging, FMU state handling, panics) lives in the shell, not here.
 
 use crate::log::Log;
+use crate::modeldesc::Experiment;
 use crate::vars::VarTable;
 use serde::{de::DeserializeOwned, Serialize};
 use std::path::Path;
@@ -108,4 +110,23 @@ pub trait Unit: Sized + Send + 'static {
     fn save_state(&self) -> Self::State;
     /// Restore a snapshot taken by [`Unit::save_state`] (of this unit type and GUID).
     fn restore_state(&mut self, state: &Self::State) -> UnitResult;
+}
+
+/// `modelDescription.xml` of a unit: model identifier [`Unit::MODEL_IDENTIFIER`], GUID
+/// [`Unit::guid`], [`crate::vars::NamingConvention::DEFAULT`].
+pub fn model_description_xml<U: Unit>(
+    unit: &U,
+    model_name: &str,
+    description: &str,
+    experiment: Option<Experiment>,
+) -> String {
+    unit.variables()
+        .model_description(
+            model_name,
+            U::MODEL_IDENTIFIER,
+            &unit.guid(),
+            description,
+            experiment,
+        )
+        .to_xml()
 }
