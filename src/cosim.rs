@@ -7,7 +7,7 @@
 //! scheme = "gauss_seidel"   # jacobi | gauss_seidel (units in the order listed) | iterative | ...
 //! # Optional scheme options (defaults as in a scene's [coupling]):
 //! extrapolate = false   # jacobi / gauss_seidel: extrapolate Real inputs linearly
-//! relaxation = "aitken" # iterative: "constant" or "aitken"
+//! relaxation = "aitken" # iterative: "constant", "aitken" or "iqn_ils"
 //! omega = 0.5           # iterative: relaxation factor in (0, 1]
 //! tolerance = 1e-6      # iterative: scaled residual that ends a step's iterations
 //! max_iterations = 10   # iterative: iterations per step at most

@@ -18,7 +18,7 @@ pub struct SystemFile {
     /// Extrapolate Real inputs linearly from the last two exchanges (jacobi, gauss_seidel).
     #[serde(default)]
     pub extrapolate: Option<bool>,
-    /// Iterative scheme: "constant" or "aitken".
+    /// Iterative scheme: "constant", "aitken" or "iqn_ils".
     #[serde(default)]
     pub relaxation: Option<String>,
     /// Iterative scheme: relaxation factor (the start value for Aitken), in (0, 1].

@@ -5,7 +5,7 @@
 //! For the fixed point x = H(x) of the interface values (x: inputs set at t + h, x~ = H(x): the
 //! outputs they produce, r = x~ - x), every iteration after the first adds the column pair
 //! (dr, dx~) of differences to the previous iteration. The update solves the least-squares
-//! problem min || D (V alpha + r) || over the columns V = [dr], W = [dx~] (D: the per-link
+//! problem min || D (V alpha + r) || over the columns V = \[dr\], W = \[dx~\] (D: the per-link
 //! scaling of the residual) and sets x <- x~ + W alpha. Columns of the last `reuse` macro steps are
 //! kept, so after the first steps a macro step starts with a quasi-Newton update instead of a
 //! relaxation. Nearly dependent columns are dropped while the QR factors are built (newest first).
