@@ -22,7 +22,7 @@
 //! * [`size_draw`]: the deterministic generator and the diameter draw both fills use.
 //! * [`deposit`]: a random packing by sequential deposition (drop and roll), the fast fill.
 //! * [`bed`]: filling, lattices, saving and loading beds (`bed.dat` in an FMU's resources).
-//! * [`unit`]: [`DemUnit`], the FMI co-simulation unit `hotbed_dem`.
+//! * [`unit`](mod@unit): [`DemUnit`], the FMI co-simulation unit `hotbed_dem`.
 //! * [`vtk`]: particle snapshots.
 
 pub mod batch;

@@ -77,7 +77,7 @@ impl Scalar {
     }
 }
 
-/// The fixed parameters, in [`PARAM_NAMES`] order.
+/// The fixed parameters, in `PARAM_NAMES` order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Parameter {
     GasViscosity,

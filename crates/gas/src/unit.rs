@@ -62,7 +62,7 @@ const V_OUT: usize = N_INPUTS;
 const V_SCALAR: usize = V_OUT + OUT_FIELDS.len();
 const V_PARAM: usize = V_SCALAR + OUT_SCALARS.len();
 
-/// The unit's scalar outputs, in [`OUT_SCALARS`] order (value references after the fields).
+/// The unit's scalar outputs, in `OUT_SCALARS` order (value references after the fields).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Scalar {
     GasMass,
