@@ -51,7 +51,7 @@
 mod links;
 mod parameters;
 mod record;
-pub mod system;
+pub use crate::system;
 
 pub use record::{FLUSH_EVERY, RECORD_BLOCK_LIMIT};
 pub use system::{
@@ -82,11 +82,8 @@ pub fn open(path: &Path) -> Result<Opened, String> {
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("ssp"))
     {
-        // An SSP package is read by the format's own layer into the same SystemFile (ssp
-        // imports cosim::system for that).
-        // up: the SSP layer unpacks and reads the package
+        // An SSP package is read by the format's own layer into the same SystemFile.
         let (dir, ssd) = crate::ssp::open(path).map_err(|e| bounded(&e))?;
-        // up: the SSD as a SystemFile, by the SSP layer
         let spec = crate::ssp::system(&ssd, dir.path());
         let spec = spec.map_err(|e| bounded(&format!("{file}: {e}")))?;
         check(&spec, &file, &SSP_KEYS)?;

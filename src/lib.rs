@@ -13,9 +13,9 @@ pub mod checkpoint;
 pub mod cosim;
 pub mod export;
 pub mod interrupt;
+pub mod outdir;
 pub mod plot;
 pub mod prepare;
-pub mod outdir;
 pub mod presets;
 pub mod record;
 pub mod report;
@@ -24,6 +24,7 @@ pub mod schemes;
 pub mod seed;
 pub mod shared;
 pub mod ssp;
+pub mod system;
 pub mod validate;
 
 // The layers below, by the names the application and its users know them.

@@ -91,6 +91,9 @@ fn fingerprints(dir: &Path, scheme: &str, relaxation: Option<&str>) -> (u64, u64
     )
 }
 
+/// (scheme, relaxation, (series.csv, gas state, DEM state)).
+type Expected = (&'static str, Option<&'static str>, (u64, u64, u64));
+
 #[test]
 fn the_tiny_scene_keeps_its_bits_under_every_scheme() {
     // (scheme, relaxation) -> (series.csv, gas state, DEM state), from a5a9473 (checked on
@@ -99,7 +102,7 @@ fn the_tiny_scene_keeps_its_bits_under_every_scheme() {
     // gauss_seidel_gas_first. With the scene's omega = 0.5, Aitken gives the bits of
     // constant relaxation here (it did at a5a9473 too; with omega = 0.3 the two differ, 9.51
     // against 10.0 iterations per step), so its row guards less than the others.
-    let want: [(&str, Option<&str>, (u64, u64, u64)); 7] = [
+    let want: [Expected; 7] = [
         (
             "jacobi",
             None,

@@ -31,8 +31,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     (
         "crates/gas/src",
         &[
-            "layout", "iccg", "tvd", "boundary", "energy", "momentum", "pressure", "solver",
-            "params", "vtk", "unit",
+            "layout", "iccg", "tvd", "boundary", "solver", "params", "vtk", "unit",
         ],
     ),
     (
@@ -86,8 +85,9 @@ const LAYERS: &[(&str, &[&str])] = &[
             "export",
             "report",
             "run",
-            "cosim",
+            "system",
             "ssp",
+            "cosim",
             "campaign",
             "validate",
             "bench",
@@ -292,6 +292,7 @@ fn imports_run_down_the_layers_or_say_why() {
             }
         }
     }
+    bad.dedup();
     println!("upward imports with a reason, by crate: {justified:?}");
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }

@@ -1,9 +1,9 @@
 //! The links of a system: by name when it lists no connections, else its connections, with
 //! element-wise ones that cover whole blocks merged into block links.
 
-use super::system::{split, SystemFile};
 use crate::master::coupling::Connections;
 use crate::master::unit::{base_name, resolve, CoSimUnit};
+use crate::system::{split, SystemFile};
 
 /// The links of `spec`'s units: output to input of the same name without connections, else
 /// its connections (element-wise ones merged into block links where they cover whole blocks).

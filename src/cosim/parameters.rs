@@ -1,10 +1,10 @@
 //! The `[parameters]` of a system set on its units before initialisation: Real, Integer,
 //! Enumeration (by value or item name), Boolean and String, within the declared range.
 
-use super::system::split;
-use super::system::SystemFile;
 use crate::master::coupling::System;
 use crate::master::unit::CoSimUnit;
+use crate::system::split;
+use crate::system::SystemFile;
 use crate::units::quote;
 use modeldescription::{BaseType, Causality};
 

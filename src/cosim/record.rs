@@ -2,10 +2,10 @@
 //! blocks up to [`RECORD_BLOCK_LIMIT`]) and the file written row by row ([`Csv`]), so that
 //! memory stays small however long the run.
 
-use super::system::split;
 use crate::master::coupling::System;
 use crate::master::unit::{base_name, blocks, resolve, Block, CoSimUnit};
 use crate::master::MasterError;
+use crate::system::split;
 use modeldescription::{BaseType, Causality};
 use std::path::{Path, PathBuf};
 

@@ -3,7 +3,7 @@
 
 use super::describe::fmu_model_description;
 use super::ssd::{Kind, Ssd, Value};
-use crate::cosim::system::{ConnectionSpec, SystemFile, UnitSpec};
+use crate::system::{ConnectionSpec, SystemFile, UnitSpec};
 use crate::units::quote;
 use std::path::Path;
 

@@ -199,7 +199,7 @@ pub fn settling_step(path: &Path) -> Option<u64> {
     (h.format == 1).then_some(h.step)
 }
 
-fn load_settle(path: &Path, key: &str) -> Option<SettleCheckpoint> {
+fn load_settle(path: &Path, key: &str, progress: Progress) -> Option<SettleCheckpoint> {
     let sum = path.with_extension("settling.fnv64");
     if !sum.exists() {
         return None;
@@ -207,16 +207,16 @@ fn load_settle(path: &Path, key: &str) -> Option<SettleCheckpoint> {
     let bytes = match hotbed_model::hashed::read(path, &sum) {
         Ok(b) => b,
         Err(e) => {
-            eprintln!("hotbed: {e}: settling from the start");
+            progress(&format!("{e}: settling from the start"));
             return None;
         }
     };
     let c: SettleCheckpoint = bincode::deserialize(&bytes).ok()?;
     if c.format != 1 || c.key != key {
-        eprintln!(
-            "hotbed: {}: written for another settling: settling from the start",
+        progress(&format!(
+            "{}: written for another settling: settling from the start",
             path.display()
-        );
+        ));
         return None;
     }
     Some(c)
@@ -287,7 +287,7 @@ pub fn settle_from(
         damping,
         steps_per_contact,
     );
-    let resumed = ck.and_then(|c| load_settle(&c.path, &key));
+    let resumed = ck.and_then(|c| load_settle(&c.path, &key, progress));
     let (mut s, k0) = match resumed {
         Some(c) => {
             if let Some(ck) = ck {
