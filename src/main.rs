@@ -74,9 +74,10 @@ enum Command {
     },
     /// Run many scenes one after another, resumable: `table4` (the seed's Table 4 matrix of
     /// Scene B presets) or `scenes --scenes a.toml,b.toml`. Started again, it skips finished runs
-    /// and resumes a stopped one from its newest checkpoint.
+    /// and resumes a stopped one from its newest checkpoint. `--slurm` writes it as SLURM jobs.
     Campaign {
-        /// `table4` or `scenes`.
+        /// `table4`, `scenes`, or a campaign folder (its plan/ names the runs: `--status`,
+        /// `--task N`, or the runs left).
         what: String,
         /// Particle sizes [mm] (table4).
         #[arg(long, value_delimiter = ',', default_value = "3,2,1")]
@@ -114,6 +115,26 @@ enum Command {
         /// Wall time between checkpoints [s]; a unit as in scene files: `600`, `1s`, `"10 min"`.
         #[arg(long, value_parser = hotbed::units::parse_time_arg)]
         checkpoint_interval: Option<f64>,
+        /// Run nothing: write the campaign as SLURM jobs into <out>/slurm/ (a bed-preparing job
+        /// per bed, a job array with a task per run, submit.sh); see docs/cluster.md.
+        #[arg(long)]
+        slurm: bool,
+        /// SLURM partition(s) of the jobs (with --slurm).
+        #[arg(long)]
+        partition: Option<String>,
+        /// SLURM time limit of each job, e.g. 24:00:00 or 2-00:00:00 (with --slurm).
+        #[arg(long)]
+        time: Option<String>,
+        /// CPUs per job, the DEM's threads (with --slurm).
+        #[arg(long)]
+        cpus_per_task: Option<u32>,
+        /// Run only run N (1-based; a SLURM array task): skipped if finished, resumed from its
+        /// checkpoint if it has one, else started; without the campaign folder's lock.
+        #[arg(long)]
+        task: Option<usize>,
+        /// With --task N: only make run N's bed in the bed cache (a SLURM prepare job).
+        #[arg(long)]
+        bed_only: bool,
     },
     /// The seed's Section 5 post-processing over a `campaign table4` folder: Table 3 and 4,
     /// Figs. 8-10 beside the seed's values (CSV, PNG and results.md).
@@ -347,16 +368,27 @@ fn main() -> ExitCode {
             in_process,
             checkpoint_interval,
             status,
+            slurm,
+            partition,
+            time,
+            cpus_per_task,
+            task,
+            bed_only,
         } => (|| {
-            let runs = match what.as_str() {
-                "table4" => {
-                    hotbed::campaign::table4(&sizes, &fluxes, &temperatures, &fill_heights, &seeds)?
-                }
-                "scenes" if !scenes.is_empty() => hotbed::campaign::from_files(&scenes)?,
+            let (runs, out) = match what.as_str() {
+                "table4" => (
+                    hotbed::campaign::table4(&sizes, &fluxes, &temperatures, &fill_heights, &seeds)?,
+                    out,
+                ),
+                "scenes" if !scenes.is_empty() => (hotbed::campaign::from_files(&scenes)?, out),
                 "scenes" => return Err("campaign scenes: give --scenes a.toml,b.toml".into()),
+                dir if hotbed::campaign::plan::is_campaign(dir) => {
+                    hotbed::campaign::plan::load(dir)?
+                }
                 other => {
                     return Err(format!(
-                        "campaign `{other}`: use `table4` or `scenes --scenes a.toml,b.toml`"
+                        "campaign `{other}`: use `table4`, `scenes --scenes a.toml,b.toml` or a \
+                         campaign folder (one with plan/plan.json)"
                     ))
                 }
             };
@@ -366,10 +398,20 @@ fn main() -> ExitCode {
                 in_process,
                 checkpoint_interval,
                 quiet: false,
+                task,
+                bed_only,
             };
+            let slurm = hotbed::campaign::slurm::options(slurm, partition, time, cpus_per_task)?;
+            hotbed::campaign::check_modes(&opts, status, slurm.is_some())?;
             if status {
                 for line in hotbed::campaign::status(&runs, &opts) {
                     println!("{line}");
+                }
+                return Ok(());
+            }
+            if let Some(s) = slurm {
+                for p in hotbed::campaign::slurm::write(&runs, &opts, &s)? {
+                    println!("wrote {}", p.display());
                 }
                 return Ok(());
             }

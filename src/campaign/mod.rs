@@ -2,7 +2,13 @@
 //! its own folder under the campaign folder; a finished run (its summary says every planned
 //! macro step ran) is skipped, a stopped or killed one resumes from its newest checkpoint, and a
 //! new one starts. The same command started again continues where the campaign stopped, in this
-//! session or a later one. `campaign.json` in the campaign folder lists every run's state.
+//! session or a later one. `campaign.json` in the campaign folder lists every run's state and
+//! `plan/` its runs and their scenes ([`plan`]), so the folder alone names the campaign
+//! (`hotbed campaign DIR --status`, `--task N`). With `--slurm` the campaign is written as SLURM
+//! jobs instead of run ([`slurm`]); `--task N` runs its run N only, as an array task does.
+
+pub mod plan;
+pub mod slurm;
 
 use crate::run::{RunError, RunOptions};
 use crate::scene::Scene;
@@ -68,6 +74,34 @@ pub struct CampaignOptions {
     pub in_process: bool,
     pub checkpoint_interval: Option<f64>,
     pub quiet: bool,
+    /// Run only this run (1-based), without the campaign's lock: a SLURM array task.
+    pub task: Option<usize>,
+    /// With `task`: make that run's bed (the bed cache) and run nothing else.
+    pub bed_only: bool,
+}
+
+/// The modes of `hotbed campaign` that go together: `--status`, `--slurm` and `--task` one at a
+/// time, `--bed-only` with `--task` only.
+pub fn check_modes(opts: &CampaignOptions, status: bool, slurm: bool) -> Result<(), String> {
+    let modes: Vec<&str> = [
+        (status, "--status"),
+        (slurm, "--slurm"),
+        (opts.task.is_some(), "--task"),
+    ]
+    .iter()
+    .filter(|m| m.0)
+    .map(|m| m.1)
+    .collect();
+    if modes.len() > 1 {
+        return Err(format!(
+            "campaign: {} do not go together: give one",
+            modes.join(" and ")
+        ));
+    }
+    if opts.bed_only && opts.task.is_none() {
+        return Err("campaign --bed-only: give the run whose bed to make with --task N".into());
+    }
+    Ok(())
 }
 
 /// State of one run, as campaign.json lists it.
@@ -125,19 +159,29 @@ fn scene_of(r: &CampaignRun, opts: &CampaignOptions) -> Scene {
     s
 }
 
-/// Where each run of the campaign stands, one line each, without running anything: finished,
-/// in progress (its newest checkpoint), or pending with its bed's stage in the bed cache.
+/// Where each run of the campaign stands, one line each and a count of each state last,
+/// without running anything and from the files on disk alone (so whether the runs went through
+/// SLURM or not): finished; running (its folder's lock is held on this host) or in progress
+/// (stopped, or running on another host), with its newest checkpoint; or pending with its
+/// bed's stage in the bed cache.
 pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
     if let Err(e) = check_names(runs) {
         return vec![format!("campaign: {e}")];
     }
-    runs.iter()
+    let mut counts = [0usize; 4];
+    let mut lines: Vec<String> = runs
+        .iter()
         .enumerate()
         .map(|(k, r)| {
             let scene = scene_of(r, opts);
             let dir = opts.out.join(&r.name);
             let planned = crate::record::macro_steps(scene.time.t_end, scene.macro_step());
+            let holder = lock_holder(&dir);
+            let running = holder
+                .map(|p| format!("running (pid {p} on this host), "))
+                .unwrap_or_default();
             let what = if let Some((done, _, wall)) = finished(&dir) {
+                counts[0] += 1;
                 format!(
                     "finished, {done} macro steps in {}",
                     crate::units::hms(wall)
@@ -147,26 +191,82 @@ pub fn status(runs: &[CampaignRun], opts: &CampaignOptions) -> Vec<String> {
                     .into_iter()
                     .max()
             {
+                counts[if holder.is_some() { 1 } else { 2 }] += 1;
                 format!(
-                    "in progress, checkpoint at macro step {step} of {planned} (t = {:.4} s of \
+                    "{}checkpoint at macro step {step} of {planned} (t = {:.4} s of \
                      {} s, written {} ago)",
+                    if holder.is_some() {
+                        running
+                    } else {
+                        "in progress, ".into()
+                    },
                     step as f64 * scene.macro_step(),
                     scene.time.t_end,
                     crate::outdir::age(&at)
                 )
+            } else if holder.is_some() {
+                counts[1] += 1;
+                format!(
+                    "{running}no checkpoint yet; {}",
+                    crate::export::bed_status(&scene)
+                )
             } else {
+                counts[3] += 1;
                 format!("pending; {}", crate::export::bed_status(&scene))
             };
             format!("campaign: {}/{} {}: {what}", k + 1, runs.len(), r.name)
         })
-        .collect()
+        .collect();
+    lines.push(format!(
+        "campaign: {} runs: {} finished, {} running, {} in progress (stopped, or running on \
+         another host), {} pending",
+        runs.len(),
+        counts[0],
+        counts[1],
+        counts[2],
+        counts[3]
+    ));
+    lines
+}
+
+/// The pid holding the flock on `dir`'s run lock ([`crate::outdir::LOCK_FILE`]), read from
+/// /proc/locks without touching the lock (a probe that took it could refuse a run starting that
+/// instant). None when nobody on this host holds it, or /proc/locks is not there.
+pub fn lock_holder(dir: &Path) -> Option<u32> {
+    use std::io::Read;
+    use std::os::unix::fs::MetadataExt;
+    let m = std::fs::metadata(dir.join(crate::outdir::LOCK_FILE)).ok()?;
+    let (dev, ino) = (m.dev(), m.ino());
+    let major = ((dev >> 8) & 0xfff) | ((dev >> 32) & !0xfff);
+    let minor = (dev & 0xff) | ((dev >> 12) & !0xff);
+    let mut text = String::new();
+    std::fs::File::open("/proc/locks")
+        .ok()?
+        .take(16 << 20)
+        .read_to_string(&mut text)
+        .ok()?;
+    text.lines().find_map(|l| {
+        // `1: FLOCK  ADVISORY  WRITE 1234 08:01:5678 0 EOF`; a waiter's line starts `1: ->`.
+        let f: Vec<&str> = l.split_whitespace().collect();
+        if f.len() < 6 || f[1] != "FLOCK" {
+            return None;
+        }
+        let mut id = f[5].split(':');
+        let (ma, mi, i) = (id.next()?, id.next()?, id.next()?);
+        let same = u64::from_str_radix(ma, 16).ok()? == major
+            && u64::from_str_radix(mi, 16).ok()? == minor
+            && i.parse::<u64>().ok()? == ino;
+        same.then(|| f[4].parse().ok()).flatten()
+    })
 }
 
 /// Names a run may not have: the campaign's own files in its folder.
-const RESERVED: [&str; 3] = [
+const RESERVED: [&str; 5] = [
     "campaign.json",
     "campaign.json.tmp",
     crate::outdir::LOCK_FILE,
+    plan::DIR,
+    slurm::DIR,
 ];
 
 /// Every run's name is one path component (its folder stays inside the campaign folder) and
@@ -214,6 +314,9 @@ pub fn check_names(runs: &[CampaignRun]) -> Result<(), String> {
 /// campaign folder is locked for the whole campaign ([`crate::outdir::lock_out`]).
 pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>, RunError> {
     check_names(runs).map_err(RunError::Io)?;
+    if let Some(k) = opts.task {
+        return run_task(runs, opts, k).map(|s| vec![s]);
+    }
     std::fs::create_dir_all(&opts.out)
         .map_err(|e| RunError::Io(format!("{}: {e}", opts.out.display())))?;
     crate::interrupt::sweep_dead_temp();
@@ -222,6 +325,10 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
     // not when each run would export its FMUs.
     if !opts.in_process {
         crate::export::check_unit_libraries()?;
+    }
+    // The folder names its campaign (`hotbed campaign DIR --status`); the runs go on without.
+    if let Err(e) = plan::write(runs, opts) {
+        eprintln!("campaign: warning: the campaign's plan: {e}");
     }
     let mut states: Vec<RunState> = runs
         .iter()
@@ -259,7 +366,7 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
             }
             continue;
         }
-        let resume = !crate::checkpoint::list(&dir.join(crate::checkpoint::DIR)).is_empty();
+        let (ro, resume) = run_options(&dir, opts);
         if !opts.quiet {
             let eta = if rate_work > 0.0 {
                 crate::units::hms((total_work - done_work) * rate_wall / rate_work)
@@ -275,15 +382,6 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
                 crate::units::hms(start.elapsed().as_secs_f64()),
             );
         }
-        let ro = RunOptions {
-            in_process: opts.in_process,
-            quiet: opts.quiet,
-            checkpoint_interval: opts.checkpoint_interval,
-            out_dir: (!resume).then(|| dir.clone()),
-            resume: resume.then(|| dir.clone()),
-            refuse_overwrite: true,
-            ..Default::default()
-        };
         let t0 = std::time::Instant::now();
         let result = crate::run::run_scene(scene, &ro);
         let wall = t0.elapsed().as_secs_f64();
@@ -341,6 +439,97 @@ pub fn run(runs: &[CampaignRun], opts: &CampaignOptions) -> Result<Vec<RunState>
         )));
     }
     Ok(states)
+}
+
+/// How a campaign runs the run in `dir`: resumed from its newest checkpoint if it has one
+/// (then `true`), else fresh (a previous run's files there are moved aside, never overwritten).
+fn run_options(dir: &Path, opts: &CampaignOptions) -> (RunOptions, bool) {
+    let resume = !crate::checkpoint::list(&dir.join(crate::checkpoint::DIR)).is_empty();
+    let ro = RunOptions {
+        in_process: opts.in_process,
+        quiet: opts.quiet,
+        checkpoint_interval: opts.checkpoint_interval,
+        out_dir: (!resume).then(|| dir.to_path_buf()),
+        resume: resume.then(|| dir.to_path_buf()),
+        refuse_overwrite: true,
+        ..Default::default()
+    };
+    (ro, resume)
+}
+
+/// Run `k` (1-based) of the campaign alone, as its SLURM array task: skipped if finished,
+/// resumed from its newest checkpoint if it has one, else started. The run's own folder is
+/// locked (by the run), not the campaign's, so the tasks run side by side. With `bed_only`,
+/// only the run's bed is made (settled, fluidised) into the bed cache.
+pub fn run_task(
+    runs: &[CampaignRun],
+    opts: &CampaignOptions,
+    k: usize,
+) -> Result<RunState, RunError> {
+    check_names(runs).map_err(RunError::Io)?;
+    let n = runs.len();
+    if k == 0 || k > n {
+        return Err(RunError::Io(format!(
+            "campaign --task {k}: the campaign has {n} run(s): give 1 to {n}"
+        )));
+    }
+    let r = &runs[k - 1];
+    let scene = scene_of(r, opts);
+    let dir = opts.out.join(&r.name);
+    let tag = format!("campaign: task {k}/{n} {}", r.name);
+    let mut state = RunState {
+        name: r.name.clone(),
+        state: "pending".into(),
+        macro_steps_done: 0,
+        macro_steps_planned: crate::record::macro_steps(scene.time.t_end, scene.macro_step())
+            as u64,
+        wall_seconds: 0.0,
+        message: None,
+    };
+    if opts.bed_only {
+        // The bed's stages checkpoint at the run's interval, as in the run itself.
+        let mut s = scene.clone();
+        if let Some(c) = opts.checkpoint_interval {
+            s.output.checkpoint_interval = c;
+        }
+        s.validate("(campaign --bed-only)")
+            .map_err(|e| RunError::Io(e.to_string()))?;
+        crate::export::dem_resources(&s)?;
+        println!("{tag}: {}", crate::export::bed_status(&scene));
+        state.state = "bed made".into();
+        return Ok(state);
+    }
+    if let Some((done, planned, wall)) = finished(&dir) {
+        if !opts.quiet {
+            println!("{tag}: finished before, skipped");
+        }
+        state.state = "skipped (finished before)".into();
+        state.macro_steps_done = done;
+        state.macro_steps_planned = planned;
+        state.wall_seconds = wall;
+        return Ok(state);
+    }
+    std::fs::create_dir_all(&opts.out)
+        .map_err(|e| RunError::Io(format!("{}: {e}", opts.out.display())))?;
+    if !opts.in_process {
+        crate::export::check_unit_libraries()?;
+    }
+    let (ro, resume) = run_options(&dir, opts);
+    if !opts.quiet {
+        println!("{tag}: {}", if resume { "resuming" } else { "starting" });
+    }
+    let rec = crate::run::run_scene(&scene, &ro)?;
+    state.state = "finished".into();
+    state.macro_steps_done = rec.steps as u64;
+    state.wall_seconds = rec.wall_seconds;
+    if !opts.quiet {
+        println!(
+            "{tag}: finished, {} macro steps in {}",
+            rec.steps,
+            crate::units::hms(rec.wall_seconds)
+        );
+    }
+    Ok(state)
 }
 
 fn write_state(out: &Path, states: &[RunState]) {
