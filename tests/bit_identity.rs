@@ -98,10 +98,8 @@ type Expected = (&'static str, Option<&'static str>, (u64, u64, u64));
 fn the_tiny_scene_keeps_its_bits_under_every_scheme() {
     // (scheme, relaxation) -> (series.csv, gas state, DEM state), from a5a9473 (checked on
     // 2026-12-23 with the whole files, output path included, run into the same folder by
-    // both builds). gauss_seidel runs the units in the order given, gas first, so it equals
-    // gauss_seidel_gas_first. With the scene's omega = 0.5, Aitken gives the bits of
-    // constant relaxation here (it did at a5a9473 too; with omega = 0.3 the two differ, 9.51
-    // against 10.0 iterations per step), so its row guards less than the others.
+    // both builds; the constant-relaxation row by the same check with a5a9473's binary). gauss_seidel runs the units in the order given, gas first, so it equals
+    // gauss_seidel_gas_first. Aitken is the scene default of the iterative scheme.
     let want: [Expected; 7] = [
         (
             "jacobi",
@@ -125,8 +123,8 @@ fn the_tiny_scene_keeps_its_bits_under_every_scheme() {
         ),
         (
             "iterative",
-            None,
-            (0xa98612b6d393afb1, 0x0ea5a08874de25df, 0xc30a0371ea0859eb),
+            Some("constant"),
+            (0xacd94626515d7fbf, 0xd4491c085f456bfe, 0x4b57f1dc900cfbe8),
         ),
         (
             "iterative",

@@ -143,11 +143,12 @@ pub fn standalone(scene: &Scene, unit: &str, tag: &str) -> Result<(f64, Fields),
     let u = &mut units[k];
     let blocks = real_blocks(u.description());
     let mut f = Fields::new();
+    use crate::interface::{DemToGas, GasToDem};
     for (name, key) in [
-        ("porosity", "porosity"),
-        ("T_gas", "T_gas"),
-        ("u_x", "u_gas_x"),
-        ("u_z", "u_gas_z"),
+        ("porosity", DemToGas::Porosity.name()),
+        ("T_gas", GasToDem::TGas.name()),
+        ("u_x", GasToDem::UGasX.name()),
+        ("u_z", GasToDem::UGasZ.name()),
     ] {
         if let Some(b) = blocks.get(key) {
             if b.causality == modeldescription::Causality::Output {
