@@ -524,11 +524,11 @@ fn gas_drag_impulse(gas: &GasSolver, before: &GasState, eps_new: &[f64], dt: f64
 ///     asserted and the lag reported.
 #[test]
 fn drag_momentum_balances_between_gas_and_particles() {
-    // First-order upwind momentum convection: with min-mod TVD the convection is not
-    // conservative across a periodic seam (the far-upwind value exists on one side of the
-    // seam only, src/gas/momentum.rs `(xa >= 2).then(..)` / `(xa + 2 <= top).then(..)`), which
-    // put 2.3e-5 of the drag impulse into the balance here; upwind isolates the drag terms.
-    let conv = "upwind";
+    // Min-mod TVD momentum convection (the scene default). Until 2026-12-23 it was not
+    // conservative across a periodic seam (the far-upwind value was taken on one side of the
+    // seam only, which put 2.3e-5 of the drag impulse into this balance, and this test ran
+    // with upwind); crates/gas/src/solver/momentum.rs now takes the far node's periodic image.
+    let conv = "tvd";
     let size = [0.04, 0.03, 0.05];
     let cells = [4, 3, 5];
     let grid = Grid::new(cells, size);

@@ -104,13 +104,24 @@ impl GasSolver {
                             Some(u[i - sa]),
                             u[i],
                             u[i + sa],
-                            (xa + 2 <= top).then(|| u[i + 2 * sa]),
+                            // Across a periodic seam the far node is the image on the other
+                            // side (the ghost layer is one deep), so both control volumes of
+                            // the seam's face carry the same value: conservative.
+                            if xa + 2 <= top {
+                                Some(u[i + 2 * sa])
+                            } else {
+                                (per_a && na >= 2).then(|| u[i + 2 * sa - na * sa])
+                            },
                         );
                         let f_l = 0.5 * (s.flux[a][i - sa] + s.flux[a][i]);
                         let v_l = face(
                             conv,
                             f_l,
-                            (xa >= 2).then(|| u[i - 2 * sa]),
+                            if xa >= 2 {
+                                Some(u[i - 2 * sa])
+                            } else {
+                                (per_a && na >= 2).then(|| u[i - 2 * sa + na * sa])
+                            },
                             u[i - sa],
                             u[i],
                             Some(u[i + sa]),
@@ -155,13 +166,21 @@ impl GasSolver {
                                 Some(u[i - st]),
                                 u[i],
                                 u[i + st],
-                                (xt + 2 <= nt + 1).then(|| u[i + 2 * st]),
+                                if xt + 2 <= nt + 1 {
+                                    Some(u[i + 2 * st])
+                                } else {
+                                    (self.periodic[t] && nt >= 2).then(|| u[i + 2 * st - nt * st])
+                                },
                             );
                             let fe_lo = 0.5 * (s.flux[t][cl - st] + s.flux[t][cr - st]);
                             let ve_lo = face(
                                 conv,
                                 fe_lo,
-                                (xt >= 2).then(|| u[i - 2 * st]),
+                                if xt >= 2 {
+                                    Some(u[i - 2 * st])
+                                } else {
+                                    (self.periodic[t] && nt >= 2).then(|| u[i - 2 * st + nt * st])
+                                },
                                 u[i - st],
                                 u[i],
                                 Some(u[i + st]),
