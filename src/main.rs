@@ -377,7 +377,13 @@ fn main() -> ExitCode {
         } => (|| {
             let (runs, out) = match what.as_str() {
                 "table4" => (
-                    hotbed::campaign::table4(&sizes, &fluxes, &temperatures, &fill_heights, &seeds)?,
+                    hotbed::campaign::table4(
+                        &sizes,
+                        &fluxes,
+                        &temperatures,
+                        &fill_heights,
+                        &seeds,
+                    )?,
                     out,
                 ),
                 "scenes" if !scenes.is_empty() => (hotbed::campaign::from_files(&scenes)?, out),
