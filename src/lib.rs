@@ -25,6 +25,7 @@ pub mod seed;
 pub mod shared;
 pub mod ssp;
 pub mod system;
+pub mod timed;
 pub mod validate;
 
 // The layers below, by the names the application and its users know them.

@@ -78,6 +78,7 @@ const LAYERS: &[(&str, &[&str])] = &[
             "record",
             "outdir",
             "interrupt",
+            "timed",
             "shared",
             "schemes",
             "checkpoint",

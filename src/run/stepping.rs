@@ -40,7 +40,7 @@ pub fn run_units(
 
 /// The units wrapped in the master's stage timers and connected by field name.
 fn connect(units: Vec<Box<dyn CoSimUnit>>) -> Result<System, RunError> {
-    let units = crate::master::timed::Timed::all(units, |u| match u.name() {
+    let units = crate::timed::Timed::all(units, |u| match u.name() {
         "gas" => Stage::GasUnitStep,
         "dem" => Stage::DemUnitStep,
         _ => Stage::OtherUnitStep,

@@ -7,7 +7,6 @@ pub mod fmu;
 pub mod inprocess;
 pub mod schemes;
 pub mod tempdir;
-pub mod timed;
 pub mod unit;
 
 pub use coupling::{Connections, System};

@@ -1,10 +1,12 @@
-//! A unit whose calls the master times: fmi2DoStep per unit, the exchange (get/set) and the
-//! FMU-state calls go to [`hotbed_stages`], for either path (FMU or in process). Serialisation
-//! is left to the caller (a checkpoint times itself whole).
+//! A unit whose calls hotbed times, wrapped around any [`CoSimUnit`] the master steps:
+//! fmi2DoStep per unit (the stage the caller names), the exchange (get/set) and the FMU-state
+//! calls go to [`crate::stages`], for either path (FMU or in process). Serialisation is left to
+//! the caller (a checkpoint times itself whole). Here, not in the master, so the master needs
+//! no hotbed crate.
 
-use super::fmu::FmuError;
-use super::unit::{CoSimUnit, SavedState};
-use hotbed_stages::{time, Stage};
+use crate::master::unit::{CoSimUnit, SavedState};
+use crate::master::FmuError;
+use crate::stages::{time, Stage};
 use modeldescription::ModelDescription;
 
 /// `inner` with its calls timed.
