@@ -6,51 +6,29 @@
 //! the physics or the numerics are meant to change, and then in the same commit, with the
 //! reason.
 //!
-//! The DEM state is fingerprinted without its output folder (it holds the run's path): the
-//! payload is decoded and its solver, fields and clocks re-encoded.
+//! Both states are decoded by the shell and re-encoded (the same bytes as their payloads); the
+//! DEM's without its output folder, which holds the run's path.
 
+use fmi2_shell::hash::fnv1a64 as fnv;
+use fmi2_shell::state;
 use hotbed::dem::unit::DemCore;
+use hotbed::gas::unit::GasUnitState;
 use std::path::Path;
 use std::process::Command;
 
 const HOTBED: &str = env!("CARGO_BIN_EXE_hotbed");
 
-/// FNV-1a, 64 bit.
-fn fnv(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-/// The bincode payload of a unit state made by `fmi2_shell::state::encode`.
-fn payload(bytes: &[u8]) -> &[u8] {
-    assert_eq!(&bytes[..8], b"HBFMI2ST", "not a hotbed unit state");
-    let mut pos = 12;
-    for _ in 0..2 {
-        let n = u32::from_le_bytes(bytes[pos..pos + 4].try_into().unwrap()) as usize;
-        pos += 4 + n;
-    }
-    pos += 1;
-    let n = u64::from_le_bytes(bytes[pos..pos + 8].try_into().unwrap()) as usize;
-    &bytes[pos + 8..pos + 8 + n]
-}
-
-fn options() -> impl bincode::Options {
-    use bincode::Options;
-    bincode::DefaultOptions::new()
-        .with_fixint_encoding()
-        .with_little_endian()
+/// The unit state in a state file, decoded by the shell (header, GUID and checksum checked).
+fn decode<S: serde::de::DeserializeOwned>(bytes: &[u8]) -> S {
+    let (id, guid) = state::identity(bytes).unwrap();
+    state::decode(bytes, id, guid).unwrap().1
 }
 
 /// The DEM state without its output folder.
 fn dem_fingerprint(bytes: &[u8]) -> u64 {
-    use bincode::Options;
-    let mut core: DemCore = options().deserialize(payload(bytes)).unwrap();
+    let mut core: DemCore = decode(bytes);
     core.output_dir.clear();
-    fnv(&options().serialize(&core).unwrap())
+    fnv(&bincode::serialize(&core).unwrap())
 }
 
 /// (series.csv, gas state, DEM state) fingerprints of the tiny scene with `scheme` and, for
@@ -86,7 +64,7 @@ fn fingerprints(dir: &Path, scheme: &str, relaxation: Option<&str>) -> (u64, u64
     let read = |f: &str| std::fs::read(last.join(f)).unwrap();
     (
         fnv(&std::fs::read(out.join("series.csv")).unwrap()),
-        fnv(payload(&read("gas.state"))),
+        fnv(&bincode::serialize(&decode::<GasUnitState>(&read("gas.state"))).unwrap()),
         dem_fingerprint(&read("dem.state")),
     )
 }

@@ -131,19 +131,15 @@ struct Stepping {
     series: Series,
     /// The first macro step of this invocation (0, or the resumed checkpoint's).
     n_first: usize,
-    /// The resumed checkpoint's master state (default on a fresh start).
-    master0: crate::checkpoint::MasterState,
     ck: Checkpointer,
-    start: std::time::Instant,
-    cpu0: f64,
     stages0: crate::stages::Times,
 }
 
 impl Stepping {
     /// Wall and CPU time so far, over every invocation.
     fn clock_in(&mut self) {
-        self.rec.wall_seconds = self.master0.wall_seconds + self.start.elapsed().as_secs_f64();
-        self.rec.cpu_seconds = self.master0.cpu_seconds + cpu_seconds() - self.cpu0;
+        self.rec.wall_seconds = self.ck.elapsed.wall();
+        self.rec.cpu_seconds = self.ck.elapsed.cpu();
     }
     /// The record with the series' state, ready for [`write_outputs`].
     fn close_series(&mut self) {
@@ -192,9 +188,7 @@ fn start_or_resume(
         }
     };
     rec.invocations = master0.invocations + 1;
-    let start = std::time::Instant::now();
     let stages0 = crate::stages::Times::now();
-    let cpu0 = cpu_seconds();
     let mut run = Stepping {
         rec,
         series,
@@ -202,13 +196,13 @@ fn start_or_resume(
         ck: Checkpointer {
             root: ck_root,
             enabled: !opts.no_checkpoints,
-            master0: master0.clone(),
-            start,
-            cpu0,
+            elapsed: Elapsed {
+                wall0: master0.wall_seconds,
+                cpu0: master0.cpu_seconds,
+                start: std::time::Instant::now(),
+                process_cpu0: cpu_seconds(),
+            },
         },
-        master0,
-        start,
-        cpu0,
         stages0,
     };
     if opts.resume.is_none() {
@@ -532,13 +526,30 @@ fn resume_units(
     )))
 }
 
+/// Wall and CPU time of a run over all its invocations: what the earlier ones took (from the
+/// resumed checkpoint) plus this one's so far.
+struct Elapsed {
+    wall0: f64,
+    cpu0: f64,
+    start: std::time::Instant,
+    /// This process's CPU time when the stepping began.
+    process_cpu0: f64,
+}
+
+impl Elapsed {
+    fn wall(&self) -> f64 {
+        self.wall0 + self.start.elapsed().as_secs_f64()
+    }
+    fn cpu(&self) -> f64 {
+        self.cpu0 + cpu_seconds() - self.process_cpu0
+    }
+}
+
 /// Writes checkpoints for the run loop; a failure is reported and counted, and the run goes on.
 struct Checkpointer {
     root: PathBuf,
     enabled: bool,
-    master0: crate::checkpoint::MasterState,
-    start: std::time::Instant,
-    cpu0: f64,
+    elapsed: Elapsed,
 }
 
 impl Checkpointer {
@@ -566,8 +577,8 @@ impl Checkpointer {
                 links: crate::checkpoint::link_states(&sys.links),
                 frames: rec.frames.clone(),
                 coupling_iterations: rec.coupling_iterations.iter().map(|&k| k as u32).collect(),
-                wall_seconds: self.master0.wall_seconds + self.start.elapsed().as_secs_f64(),
-                cpu_seconds: self.master0.cpu_seconds + cpu_seconds() - self.cpu0,
+                wall_seconds: self.elapsed.wall(),
+                cpu_seconds: self.elapsed.cpu(),
                 invocations: rec.invocations,
             };
             crate::checkpoint::write(&self.root, scene, h, &units, &master)

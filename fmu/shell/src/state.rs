@@ -94,6 +94,17 @@ impl<'a> Reader<'a> {
     }
 }
 
+/// The model identifier and GUID a state made by [`encode`] says it belongs to (read from its
+/// header only; [`decode`] then checks everything else).
+pub fn identity(bytes: &[u8]) -> Result<(&str, &str), String> {
+    let mut r = Reader { bytes, pos: 0 };
+    if r.take(8, "magic")? != MAGIC {
+        return Err("not a serialized hotbed FMU state (bad magic bytes)".into());
+    }
+    r.u32("format version")?;
+    Ok((r.text("model identifier")?, r.text("GUID")?))
+}
+
 /// Decode a state made by [`encode`] for the same model identifier and GUID; returns the
 /// machine-state code and the unit state.
 pub fn decode<S: DeserializeOwned>(
