@@ -5,6 +5,8 @@ use hotbed::scene::Scene;
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+pub mod lattice;
+
 pub fn tiny() -> Scene {
     Scene::load(&PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/tiny.toml"))
         .expect("tests/fixtures/tiny.toml")

@@ -27,6 +27,7 @@
 
 pub mod batch;
 pub mod bed;
+pub mod cluster;
 pub mod contact;
 pub mod contact_law;
 pub mod coupling;

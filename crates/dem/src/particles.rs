@@ -110,6 +110,42 @@ impl Particles {
         p(&mut self.torque, perm);
     }
 
+    /// Particles `r` (every array, the cached quantities too).
+    pub fn slice(&self, r: std::ops::Range<usize>) -> Particles {
+        Particles {
+            id: self.id[r.clone()].to_vec(),
+            x: self.x[r.clone()].to_vec(),
+            v: self.v[r.clone()].to_vec(),
+            w: self.w[r.clone()].to_vec(),
+            temperature: self.temperature[r.clone()].to_vec(),
+            diameter: self.diameter[r.clone()].to_vec(),
+            density: self.density[r.clone()].to_vec(),
+            fixed: self.fixed[r.clone()].to_vec(),
+            mass: self.mass[r.clone()].to_vec(),
+            inv_mass: self.inv_mass[r.clone()].to_vec(),
+            inv_inertia: self.inv_inertia[r.clone()].to_vec(),
+            force: self.force[r.clone()].to_vec(),
+            torque: self.torque[r].to_vec(),
+        }
+    }
+
+    /// Append `other`'s particles (every array) after these.
+    pub fn append(&mut self, other: Particles) {
+        self.id.extend(other.id);
+        self.x.extend(other.x);
+        self.v.extend(other.v);
+        self.w.extend(other.w);
+        self.temperature.extend(other.temperature);
+        self.diameter.extend(other.diameter);
+        self.density.extend(other.density);
+        self.fixed.extend(other.fixed);
+        self.mass.extend(other.mass);
+        self.inv_mass.extend(other.inv_mass);
+        self.inv_inertia.extend(other.inv_inertia);
+        self.force.extend(other.force);
+        self.torque.extend(other.torque);
+    }
+
     /// Bytes held by the arrays (capacities).
     pub fn bytes(&self) -> usize {
         use std::mem::size_of;

@@ -678,9 +678,8 @@ impl Unit for DemUnit {
                 )
             })
         };
-        let mut r = c
-            .solver
-            .advance_polled(h, Some(&c.inputs), &stop)
+        // On the ranks of a decomposed run if this process installed them (the same bits).
+        let mut r = crate::cluster::advance(&mut c.solver, h, Some(&c.inputs), &stop)
             .map_err(|e| e.to_string());
         if r.is_ok() {
             c.outputs = c.solver.coupling_fields(&c.inputs, h);

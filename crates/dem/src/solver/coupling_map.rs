@@ -30,6 +30,29 @@ pub struct GasAtParticles {
 }
 
 impl GasAtParticles {
+    /// Particles `r` (empty stays empty).
+    pub(super) fn slice(&self, r: std::ops::Range<usize>) -> GasAtParticles {
+        if self.u.is_empty() {
+            return GasAtParticles::default();
+        }
+        GasAtParticles {
+            u: self.u[r.clone()].to_vec(),
+            pressure_force: self.pressure_force[r.clone()].to_vec(),
+            drag: self.drag[r.clone()].to_vec(),
+            rho: self.rho[r.clone()].to_vec(),
+            eps: self.eps[r].to_vec(),
+        }
+    }
+
+    /// Append `other`'s particles.
+    pub(super) fn append(&mut self, other: GasAtParticles) {
+        self.u.extend(other.u);
+        self.pressure_force.extend(other.pressure_force);
+        self.drag.extend(other.drag);
+        self.rho.extend(other.rho);
+        self.eps.extend(other.eps);
+    }
+
     pub(super) fn permute(&mut self, perm: &[u32]) {
         if self.u.is_empty() {
             return;

@@ -7,12 +7,12 @@
 use super::contacts::{contact_chunk, ChunkJob, ChunkOut};
 use super::integration::{After, Finish};
 use super::params::{DemParams, MAX_OVERLAP_RATIO};
-use super::DemSolver;
+use super::{DemSolver, PassOut};
 use crate::contact::ContactModel;
 use crate::contact_law::ContactLaw;
 use crate::neighbour::WALL_KEY0;
 use crate::particles::Particles;
-use crate::vec3::add;
+use crate::vec3::{add, V3};
 use crate::DemError;
 use hotbed_stages::Stage;
 use rayon::prelude::*;
@@ -32,6 +32,9 @@ struct ForceTask<'a, L> {
     fin: &'a Finish<'a>,
     colour: usize,
     lanes: bool,
+    /// Whether a job finishes the particles it completes (not in a window of a decomposed
+    /// run: there the owned particles are finished after both colours).
+    finish_in_job: bool,
 }
 
 impl<L: ContactLaw> ForceTask<'_, L> {
@@ -56,6 +59,7 @@ impl<L: ContactLaw> ForceTask<'_, L> {
         // The chunks this job completes (module notes).
         let cs = self.cs;
         let end = match (self.colour, c) {
+            _ if !self.finish_in_job => 0,
             (0, 0) => cs[1] - cs[0],
             (0, _) => 0,
             _ => job.f.len(),
@@ -156,7 +160,7 @@ impl DemSolver {
     }
 
     /// Forces, then the integrator's update of each particle in the same pass.
-    pub(super) fn forces_then(&mut self, after: After) -> Result<Option<usize>, DemError> {
+    pub(super) fn forces_then(&mut self, after: After) -> Result<Option<(u32, V3)>, DemError> {
         hotbed_stages::time(Stage::ForcePass, || match self.params.contact.clone() {
             ContactModel::LinearSpringDashpot(law) => {
                 self.forces_then_with(&law, &law.wall_law(), after)
@@ -182,8 +186,10 @@ impl DemSolver {
         law: &L,
         wall_law: &L,
         after: After,
-    ) -> Result<Option<usize>, DemError> {
+    ) -> Result<Option<(u32, V3)>, DemError> {
         let n = self.particles.len();
+        let local = self.local();
+        let decomposed = self.window.is_some();
         if self.list.touch.len() != self.list.j.len() {
             // Unknown (a state saved without it): 1 is always safe, stage 1 fixes it.
             self.list.touch = vec![1; self.list.j.len()];
@@ -219,7 +225,13 @@ impl DemSolver {
         for colour in 0..2 {
             let list = &mut self.list;
             let start = &list.start;
-            let own: Vec<usize> = (colour..m).step_by(2).collect();
+            // A window runs the jobs of its own chunks and of the ghost chunk before them, each
+            // in its global colour.
+            let own: Vec<usize> = local
+                .jobs
+                .clone()
+                .filter(|c| (c + local.parity) % 2 == colour)
+                .collect();
             let prange: Vec<(usize, usize)> =
                 own.iter().map(|&c| (cs[c], cs[(c + 2).min(m)])).collect();
             let erange: Vec<(usize, usize)> = own
@@ -257,6 +269,7 @@ impl DemSolver {
                 fin,
                 colour,
                 lanes,
+                finish_in_job: !decomposed,
             };
             let done = run_jobs(jobs, |job| {
                 #[cfg(target_arch = "x86_64")]
@@ -270,13 +283,35 @@ impl DemSolver {
                 outs[c] = o;
             }
         }
+        let mut escaped = None;
+        let mut moved = false;
+        if decomposed {
+            // The owned particles, complete now (nothing reads them in this pass any more).
+            let o = local.owned.clone();
+            let mut job = ChunkJob {
+                c: 0,
+                x: &mut x[o.clone()],
+                v: &mut v[o.clone()],
+                w: &mut w[o.clone()],
+                f: &mut force[o.clone()],
+                t: &mut torque[o.clone()],
+                xi: &mut [],
+                touch: &mut [],
+            };
+            (escaped, moved) = fin.apply(&self.particles, o.start, &mut job, o.len());
+        }
         let p = &mut self.particles;
         (p.x, p.v, p.w, p.force, p.torque) = (x, v, w, force, torque);
         self.list.x_ref = x_ref;
         let mut wall = [[0.0; 3]; 6];
         let mut worst3 = (0.0, u32::MAX, u32::MAX);
-        let (mut escaped, mut moved) = (None, false);
-        for o in &outs {
+        if let Some(ctx) = self.window.as_mut() {
+            ctx.chunk_walls = outs[local.owned_chunks.clone()]
+                .iter()
+                .map(|o| o.wall)
+                .collect();
+        }
+        for o in &outs[local.owned_chunks.clone()] {
             for (w, f) in wall.iter_mut().zip(&o.wall) {
                 *w = add(*w, *f);
             }
@@ -288,6 +323,14 @@ impl DemSolver {
             escaped = escaped.or(o.escaped);
             moved |= o.moved;
         }
+        let lo = self.window.as_ref().map_or(0, |w| w.part().lo);
+        let found = self.reduce_pass(PassOut {
+            escaped: escaped.map(|i| (lo + i, self.particles.id[i], self.particles.x[i])),
+            moved,
+            worst: worst3,
+        });
+        let escaped = found.escaped.map(|(_, id, x)| (id, x));
+        let (moved, worst3) = (found.moved, found.worst);
         self.wall_force = wall;
         let (max_ratio, worst) = (worst3.0, (worst3.1, worst3.2));
         self.max_overlap_ratio = max_ratio;

@@ -14,9 +14,7 @@ impl DemSolver {
     /// (computed now if there were none) and the gas temperature interpolated with the same
     /// weights (which also interpolates the gas the mechanical sub-steps use).
     pub(super) fn heat_particles(&mut self, gas: &GasFields, h: f64) {
-        if !self.heat_rate_valid {
-            let _ = self.coupling_fields(gas, h);
-        }
+        self.ensure_heat_rates(gas, h);
         let t_f = self.interpolate_gas(gas);
         let cp = self.params.cp;
         let p = &mut self.particles;
@@ -29,6 +27,14 @@ impl DemSolver {
                 .with_min_len(BLOCK)
                 .for_each(|(i, t)| *t += rate[i] * h / (mass[i] * cp) * (t_f[i] - *t))
         });
+    }
+
+    /// The heat rates of the coupling fields for a step `h`, mapped now if the last ones are
+    /// no longer valid.
+    pub(crate) fn ensure_heat_rates(&mut self, gas: &GasFields, h: f64) {
+        if !self.heat_rate_valid {
+            let _ = self.coupling_fields(gas, h);
+        }
     }
 
     /// Particle enthalpy sum m Cp_p T \[J\].

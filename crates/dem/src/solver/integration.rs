@@ -6,7 +6,7 @@
 
 use super::contacts::ChunkJob;
 use super::coupling_map::GasAtParticles;
-use super::DemSolver;
+use super::{DemSolver, PassOut};
 use crate::drag::DragModel;
 use crate::neighbour::BLOCK;
 use crate::particles::Particles;
@@ -134,13 +134,12 @@ pub(super) fn outside(x: V3, size: V3) -> bool {
 }
 
 impl DemSolver {
-    /// The error for particle `i` that left the box.
-    fn escaped(&self, i: usize) -> DemError {
-        let x = self.particles.x[i];
+    /// The error for the particle (id, position) that left the box.
+    fn escaped(&self, (id, x): (u32, V3)) -> DemError {
         DemError::Escaped(format!(
             "t = {:.9} s: particle {} left the box at ({:.6e}, {:.6e}, {:.6e}) m",
             self.time + self.params.dt,
-            self.particles.id[i],
+            id,
             x[0],
             x[1],
             x[2]
@@ -149,22 +148,35 @@ impl DemSolver {
 
     /// v += F/m h, w += T/I h, then x += v dt for every particle (one pass); the first particle
     /// outside the box, if any.
-    fn kick_drift(&mut self, h: f64, dt: f64) -> Option<usize> {
-        hotbed_stages::time(Stage::Integration, || self.kick_drift_now(h, dt))
+    fn kick_drift(&mut self, h: f64, dt: f64) -> Option<(u32, V3)> {
+        let i = hotbed_stages::time(Stage::Integration, || self.kick_drift_now(h, dt));
+        let lo = self.window.as_ref().map_or(0, |w| w.part().lo);
+        let p = &self.particles;
+        let found = self.reduce_pass(PassOut {
+            escaped: i.map(|i| (lo + i, p.id[i], p.x[i])),
+            moved: false,
+            worst: (0.0, u32::MAX, u32::MAX),
+        });
+        self.exchange_ghosts();
+        found.escaped.map(|(_, id, x)| (id, x))
     }
 
+    /// The kick-drift of the owned particles (all of them when not decomposed).
     fn kick_drift_now(&mut self, h: f64, dt: f64) -> Option<usize> {
         let size = self.params.size;
+        let own = self.local().owned;
         let p = &mut self.particles;
         let (f, t, im, ii) = (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia);
-        p.x.par_chunks_mut(BLOCK)
-            .zip(p.v.par_chunks_mut(BLOCK))
-            .zip(p.w.par_chunks_mut(BLOCK))
+        let o0 = own.start;
+        p.x[own.clone()]
+            .par_chunks_mut(BLOCK)
+            .zip(p.v[own.clone()].par_chunks_mut(BLOCK))
+            .zip(p.w[own].par_chunks_mut(BLOCK))
             .enumerate()
             .map(|(b, ((xb, vb), wb))| {
                 let mut out = None;
                 for k in 0..xb.len() {
-                    let i = b * BLOCK + k;
+                    let i = o0 + b * BLOCK + k;
                     let v = axpy(vb[k], h * im[i], f[i]);
                     vb[k] = v;
                     wb[k] = axpy(wb[k], h * ii[i], t[i]);
@@ -197,7 +209,9 @@ impl DemSolver {
         match self.params.integrator {
             Integrator::Euler => {
                 self.maybe_rebuild();
-                if let Some(i) = self.forces_then(After::KickDrift(dt))? {
+                let escaped = self.forces_then(After::KickDrift(dt))?;
+                self.exchange_ghosts();
+                if let Some(i) = escaped {
                     return Err(self.escaped(i));
                 }
             }
@@ -215,6 +229,7 @@ impl DemSolver {
                 self.maybe_rebuild();
                 if fuse_next {
                     let escaped = self.forces_then(After::KickKickDrift(0.5 * dt, dt))?;
+                    self.exchange_ghosts();
                     self.drifted = true;
                     if let Some(i) = escaped {
                         self.time += dt;
@@ -223,6 +238,7 @@ impl DemSolver {
                     }
                 } else {
                     self.forces_then(After::Kick(0.5 * dt))?;
+                    self.exchange_ghosts();
                 }
             }
         }

@@ -32,9 +32,12 @@ mod heat_step;
 mod integration;
 mod params;
 mod stencils;
+mod window;
 
 pub use coupling_map::GasAtParticles;
 pub use params::{scene_contact_time, tenth_tc_substeps, DemParams, MAX_OVERLAP_RATIO};
+pub use window::{partition, Part};
+pub(crate) use window::{PassOut, Which, WindowCtx};
 
 use crate::batch::ContactPath;
 use crate::coupling::{GasFields, Kernel};
@@ -97,6 +100,9 @@ pub struct DemSolver {
     /// unit sets them from its scene, also when it restores a state).
     #[serde(skip)]
     pub skips: Skips,
+    /// This rank's share of a decomposed run ([`crate::cluster`]); None: the whole state.
+    #[serde(skip)]
+    pub(crate) window: Option<Box<WindowCtx>>,
 }
 
 impl DemSolver {
@@ -173,6 +179,7 @@ impl DemSolver {
             contact_path: ContactPath::Auto,
             force_isa: ForceIsa::Auto,
             skips: Skips::default(),
+            window: None,
         };
         s.rebuild();
         Ok(s)
@@ -216,16 +223,26 @@ impl DemSolver {
     }
 
     fn maybe_rebuild(&mut self) {
+        let decomposed = self.window.is_some();
+        let rebuild = |s: &mut DemSolver| {
+            if decomposed {
+                hotbed_stages::time(Stage::NeighbourRebuild, || s.window_rebuild());
+            } else {
+                s.rebuild();
+            }
+        };
         if !self.skips.half_skin_rebuild {
-            self.rebuild();
+            rebuild(self);
             return;
         }
+        // Decomposed: `moved` is the ranks' reduced flag, and the check runs on all of them.
         let moved = match self.moved.take() {
             Some(m) if self.list.x_ref.len() == self.particles.len() => m,
+            _ if decomposed => self.window_needs_rebuild(),
             _ => self.list.needs_rebuild(&self.particles, self.params.skin),
         };
         if moved {
-            self.rebuild();
+            rebuild(self);
         }
     }
 
@@ -271,7 +288,7 @@ impl DemSolver {
         }
         self.heat_rate_valid = false;
         for k in 0..nsub {
-            if let Some(why) = stop() {
+            if let Some(why) = self.window_stop(stop) {
                 return Err(DemError::Stopped(format!(
                     "{why}, after {k} of {nsub} DEM steps"
                 )));
@@ -308,6 +325,11 @@ impl DemSolver {
     /// The force pass's instruction set as set by [`DemSolver::set_force_isa`].
     pub fn force_isa(&self) -> ForceIsa {
         self.force_isa
+    }
+
+    /// The contact path as set by [`DemSolver::set_contact_path`].
+    pub fn contact_path(&self) -> ContactPath {
+        self.contact_path
     }
 
     /// Whether the force pass runs the contact law's lane stages ([`crate::batch`]).

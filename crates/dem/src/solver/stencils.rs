@@ -99,7 +99,11 @@ impl DemSolver {
             .zip(x.par_chunks(BLOCK))
             .for_each(|(blk, xb)| blk.fill(k, dx, xb));
         self.stencils.key = Some(self.stencil_key());
-        self.stencils.porosity = self.mapped_porosity();
+        // A window of a decomposed run holds the porosity that rank 0 mapped from all of them.
+        self.stencils.porosity = match &self.window {
+            Some(w) => w.porosity.clone(),
+            None => self.mapped_porosity(),
+        };
     }
 
     /// What the stencil cache must match: it is stale after a step or a list build.

@@ -1,0 +1,203 @@
+//! The DEM decomposed over ranks (MPI, or threads of one process for tests), bit-identical to
+//! the threaded run for any number of ranks.
+//!
+//! The threaded force pass already cuts the particles (sorted by bin, z slowest: slabs along
+//! the bed height) into chunks whose pairs reach at most into the next chunk, and fixes the
+//! order of every sum by the chunks (see [`crate::neighbour`]). A rank owns a run of whole
+//! chunks and holds one more chunk on each side as ghosts (a chunk is at least as long as the
+//! longest pair, so at least one cut-off deep). It runs the contact jobs of its own chunks and
+//! of the ghost chunk before them, in the threaded pass's two colours: every force of its own
+//! particles is then summed in the threaded order, from the same numbers.
+//!
+//! What moves, and when (see [`Traffic`]):
+//! * every DEM step: the ghosts' positions, velocities and spins from their owners; a small
+//!   reduction (escape, worst overlap, the rebuild flag, a stop request);
+//! * at a neighbour-list rebuild: the windows are collected on rank 0, which re-sorts and
+//!   rebuilds the list as the threaded run does and hands out new windows (cut by particle
+//!   count, so the ranks stay balanced to a chunk);
+//! * every communication step: rank 0 sends the gas fields and the windows, and collects the
+//!   windows after the DEM steps; the coupling fields are mapped on rank 0, in the threaded
+//!   order, from the collected state.
+//!
+//! Rank 0 thus holds the whole state at every communication point, so a checkpoint written
+//! under N ranks is the threaded run's, byte for byte, and resumes under any other N.
+
+mod comm;
+
+pub(crate) use comm::sent;
+pub use comm::{Comm, ThreadComm, Traffic};
+
+use crate::batch::ContactPath;
+use crate::coupling::GasFields;
+use crate::isa::ForceIsa;
+use crate::solver::{Which, WindowCtx};
+use crate::{DemError, DemSolver};
+use hotbed_model::properties::PropertyLaw;
+use hotbed_model::scene::Skips;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
+
+/// What rank 0 tells the others at every communication step.
+#[derive(Serialize, Deserialize)]
+#[allow(clippy::large_enum_variant)] // one a step, serialized at once
+enum Command {
+    /// Advance the windows about to be handed out by `h` \[s\] (with the gas, its property
+    /// law's name and reference temperature, and the porosity mapped at the current positions).
+    Advance {
+        h: f64,
+        gas: Option<(GasFields, String, f64)>,
+        porosity: Vec<f64>,
+        skips: Skips,
+    },
+    /// The run is over.
+    Quit,
+}
+
+/// Ranks and their counters.
+type Ranks = (Arc<dyn Comm>, Arc<Traffic>);
+
+/// The ranks this process's DEM units step on (installed on rank 0).
+static INSTALLED: Mutex<Option<Ranks>> = Mutex::new(None);
+
+/// On rank 0: from now on every [`crate::DemUnit`] of this process advances its particles on
+/// the ranks of `comm` (the others run [`serve`]). Returns the counters of what they send.
+pub fn install(comm: Arc<dyn Comm>) -> Arc<Traffic> {
+    let traffic = Arc::new(Traffic::default());
+    *INSTALLED.lock().unwrap_or_else(|e| e.into_inner()) = Some((comm, traffic.clone()));
+    traffic
+}
+
+/// On rank 0, at the end: the other ranks' [`serve`] returns; the units step on their own
+/// threads again.
+pub fn finish() {
+    if let Some((comm, _)) = INSTALLED.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        quit(&*comm);
+    }
+}
+
+/// On rank 0: end the other ranks' [`serve`].
+pub fn quit(comm: &dyn Comm) {
+    comm.broadcast(0, bincode::serialize(&Command::Quit).expect("serializes"));
+}
+
+/// The counters of the installed ranks, if any.
+pub fn traffic() -> Option<Arc<Traffic>> {
+    INSTALLED
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .map(|(_, t)| t.clone())
+}
+
+/// [`DemSolver::advance_polled`] on the installed ranks, or on this process's threads if
+/// none are installed: the same bits either way.
+pub fn advance(
+    dem: &mut DemSolver,
+    h: f64,
+    gas: Option<&GasFields>,
+    stop: &dyn Fn() -> Option<String>,
+) -> Result<(), DemError> {
+    let installed = INSTALLED.lock().unwrap_or_else(|e| e.into_inner()).clone();
+    match installed {
+        Some((comm, traffic)) => advance_on(dem, &comm, &traffic, h, gas, stop),
+        None => dem.advance_polled(h, gas, stop),
+    }
+}
+
+/// On rank 0: advance the whole state `dem` by `h` on the ranks of `comm` (the others run
+/// [`serve`] on theirs): the windows are handed out, stepped and collected back into `dem`.
+pub fn advance_on(
+    dem: &mut DemSolver,
+    comm: &Arc<dyn Comm>,
+    traffic: &Arc<Traffic>,
+    h: f64,
+    gas: Option<&GasFields>,
+    stop: &dyn Fn() -> Option<String>,
+) -> Result<(), DemError> {
+    assert_eq!(comm.rank(), 0, "cluster::advance_on runs on rank 0");
+    // Refused before anything is sent, as the threaded advance refuses it.
+    let nsub = dem.substeps(h)?;
+    let porosity = match gas {
+        Some(g) => {
+            // What the threaded step's heat_particles does first, here on the whole state.
+            dem.ensure_heat_rates(g, h);
+            dem.porosity()
+        }
+        None => Vec::new(),
+    };
+    let law = |g: &GasFields| {
+        PropertyLaw::ALL
+            .iter()
+            .find(|(l, _)| *l == g.properties)
+            .map_or("constant", |(_, n)| n)
+            .to_string()
+    };
+    let cmd = Command::Advance {
+        h,
+        gas: gas.map(|g| (g.clone(), law(g), g.t_ref)),
+        porosity: porosity.clone(),
+        skips: dem.skips,
+    };
+    let b = bincode::serialize(&cmd).expect("plain data serializes");
+    traffic.add(&traffic.macro_steps, b.len() * (comm.size() - 1));
+    comm.broadcast(0, b);
+    let placeholder = dem.empty_like();
+    let like = std::mem::replace(dem, placeholder);
+    let ctx = Box::new(WindowCtx {
+        comm: comm.clone(),
+        traffic: traffic.clone(),
+        parts: Vec::new(),
+        porosity,
+        chunk_walls: Vec::new(),
+        mirror: None,
+    });
+    let mut ctx = ctx;
+    let settings = (like.skips, like.contact_path(), like.force_isa());
+    ctx.mirror = Some(Box::new(like));
+    let mut w = DemSolver::hand_out(ctx, settings, Which::MacroStep);
+    let r = w.advance_polled(h, gas, stop);
+    w.collect(Which::MacroStep);
+    let ctx = w.window.take().expect("a window");
+    *dem = *ctx.mirror.expect("rank 0 keeps the mirror");
+    traffic.comm_steps.fetch_add(1, Ordering::Relaxed);
+    traffic.dem_steps.fetch_add(nsub as u64, Ordering::Relaxed);
+    r
+}
+
+/// On every rank but 0: step the windows rank 0 hands out until it calls [`finish`].
+pub fn serve(comm: Arc<dyn Comm>) -> Result<(), String> {
+    let traffic = Arc::new(Traffic::default());
+    loop {
+        let b = comm.broadcast(0, Vec::new());
+        let cmd: Command =
+            bincode::deserialize(&b).map_err(|e| format!("rank 0's command: {e}"))?;
+        let (h, gas, porosity, skips) = match cmd {
+            Command::Quit => return Ok(()),
+            Command::Advance {
+                h,
+                gas,
+                porosity,
+                skips,
+            } => (h, gas, porosity, skips),
+        };
+        let gas = gas.map(|(mut g, law, t_ref)| {
+            g.properties = PropertyLaw::from_name(&law).unwrap_or_default();
+            g.t_ref = t_ref;
+            g
+        });
+        let ctx = Box::new(WindowCtx {
+            comm: comm.clone(),
+            traffic: traffic.clone(),
+            parts: Vec::new(),
+            porosity,
+            chunk_walls: Vec::new(),
+            mirror: None,
+        });
+        let like = (skips, ContactPath::Auto, ForceIsa::Auto);
+        let mut w = DemSolver::hand_out(ctx, like, Which::MacroStep);
+        // Errors are found by every rank alike; rank 0 reports them.
+        let _ = w.advance_polled(h, gas.as_ref(), &|| None);
+        w.collect(Which::MacroStep);
+    }
+}

@@ -1,0 +1,587 @@
+//! One rank's window of a decomposed DEM ([`crate::cluster`]): how the particles are cut
+//! ([`Part`]), a window cut from the whole state and put back into it, and the collectives of
+//! a DEM step (the pass reduction, the ghost exchange, the rebuild on rank 0).
+
+use super::DemSolver;
+use crate::batch::ContactPath;
+use crate::cluster::{sent, Comm, Traffic};
+use crate::isa::ForceIsa;
+use crate::neighbour::{Checked, NeighbourList, WALL_KEY0};
+use crate::particles::Particles;
+use crate::vec3::{add, V3};
+use hotbed_model::scene::Skips;
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+use std::sync::Arc;
+use std::time::Instant;
+
+/// One rank's share of the particles (global indices of the sorted order): it owns the
+/// particles of chunks `chunks` and holds `lo..hi`, one more chunk on each side as ghosts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Part {
+    pub lo: usize,
+    pub hi: usize,
+    pub own: Range<usize>,
+    /// Owned chunks (global).
+    pub chunks: Range<usize>,
+    /// First chunk of the window (global).
+    pub first_chunk: usize,
+}
+
+/// The ranks' parts for the chunks `cs` (starts, n at the end): rank r owns chunks
+/// m r / N .. m (r + 1) / N, so the ranks hold equal numbers of particles to within a chunk.
+pub fn partition(cs: &[u32], ranks: usize) -> Vec<Part> {
+    let m = cs.len() - 1;
+    let at = |c: usize| cs[c] as usize;
+    (0..ranks)
+        .map(|r| {
+            let (a, b) = (m * r / ranks, m * (r + 1) / ranks);
+            if a == b {
+                return Part {
+                    lo: at(a),
+                    hi: at(a),
+                    own: at(a)..at(a),
+                    chunks: a..a,
+                    first_chunk: a,
+                };
+            }
+            let (c0, c1) = (a.saturating_sub(1), (b + 1).min(m));
+            Part {
+                lo: at(c0),
+                hi: at(c1),
+                own: at(a)..at(b),
+                chunks: a..b,
+                first_chunk: c0,
+            }
+        })
+        .collect()
+}
+
+/// What a window knows of the decomposition (not part of any saved state).
+pub(crate) struct WindowCtx {
+    pub(crate) comm: Arc<dyn Comm>,
+    pub(crate) traffic: Arc<Traffic>,
+    pub(crate) parts: Vec<Part>,
+    /// The global porosity field at the current positions (mapped on rank 0).
+    pub(crate) porosity: Vec<f64>,
+    /// Wall forces of the owned chunks at the last force pass, in chunk order.
+    pub(crate) chunk_walls: Vec<[V3; 6]>,
+    /// Rank 0: the whole state between collections (for the rebuilds).
+    pub(crate) mirror: Option<Box<DemSolver>>,
+}
+
+impl Clone for WindowCtx {
+    fn clone(&self) -> Self {
+        WindowCtx {
+            comm: self.comm.clone(),
+            traffic: self.traffic.clone(),
+            parts: self.parts.clone(),
+            porosity: self.porosity.clone(),
+            chunk_walls: self.chunk_walls.clone(),
+            mirror: None,
+        }
+    }
+}
+
+impl std::fmt::Debug for WindowCtx {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "WindowCtx(rank {} of {})", self.me(), self.parts.len())
+    }
+}
+
+impl WindowCtx {
+    pub(crate) fn me(&self) -> usize {
+        self.comm.rank()
+    }
+    pub(crate) fn part(&self) -> &Part {
+        &self.parts[self.me()]
+    }
+
+    /// A collective with its time and the bytes it sent counted.
+    fn timed<R>(&self, f: impl FnOnce() -> R) -> R {
+        let t = Instant::now();
+        let r = f();
+        self.traffic.add(
+            &self.traffic.wait_ns,
+            t.elapsed().as_nanos().min(usize::MAX as u128) as usize,
+        );
+        r
+    }
+
+    pub(crate) fn all_gather(
+        &self,
+        what: &std::sync::atomic::AtomicU64,
+        b: Vec<u8>,
+    ) -> Vec<Vec<u8>> {
+        self.traffic
+            .add(what, b.len() * (self.parts.len().saturating_sub(1)));
+        self.timed(|| self.comm.all_gather(b))
+    }
+
+    pub(crate) fn all_to_all(
+        &self,
+        what: &std::sync::atomic::AtomicU64,
+        to: Vec<Vec<u8>>,
+    ) -> Vec<Vec<u8>> {
+        self.traffic.add(what, sent(self.me(), &to));
+        self.timed(|| self.comm.all_to_all(to))
+    }
+
+    pub(crate) fn broadcast(&self, what: &std::sync::atomic::AtomicU64, b: Vec<u8>) -> Vec<u8> {
+        if self.me() == 0 {
+            self.traffic
+                .add(what, b.len() * (self.parts.len().saturating_sub(1)));
+        }
+        self.timed(|| self.comm.broadcast(0, b))
+    }
+}
+
+/// The window's particle ranges in local indices.
+#[derive(Clone, Debug)]
+pub(crate) struct Local {
+    pub(crate) owned: Range<usize>,
+    /// Global chunk index of local chunk 0, mod 2 (the colour of a local chunk c is
+    /// (c + parity) mod 2).
+    pub(crate) parity: usize,
+    /// Local chunks whose contact jobs run here (the ghost chunk before the owned ones, and
+    /// those).
+    pub(crate) jobs: Range<usize>,
+    /// Local chunks owned.
+    pub(crate) owned_chunks: Range<usize>,
+}
+
+impl Part {
+    pub(crate) fn local(&self) -> Local {
+        let lo = self.lo;
+        let jobs0 = self.chunks.start.saturating_sub(1).max(self.first_chunk) - self.first_chunk;
+        Local {
+            owned: self.own.start - lo..self.own.end - lo,
+            parity: self.first_chunk % 2,
+            jobs: if self.chunks.is_empty() {
+                0..0
+            } else {
+                jobs0..self.chunks.end - self.first_chunk
+            },
+            owned_chunks: self.chunks.start - self.first_chunk..self.chunks.end - self.first_chunk,
+        }
+    }
+}
+
+/// One rank's owned particles as collected on rank 0.
+#[derive(Serialize, Deserialize)]
+struct Collected {
+    particles: Particles,
+    /// Entries per owned particle, partners in global indices.
+    counts: Vec<u32>,
+    j: Vec<u32>,
+    key: Vec<u32>,
+    xi: Vec<V3>,
+    touch: Vec<u8>,
+    x_ref: Vec<V3>,
+    gas: super::GasAtParticles,
+    heat_rate: Vec<f64>,
+    chunk_walls: Vec<[V3; 6]>,
+}
+
+/// What rank 0 keeps of rank 0's window scalars when it collects (the others' are equal).
+#[derive(Serialize, Deserialize)]
+struct Scalars {
+    time: f64,
+    steps: u64,
+    heat_rate_valid: bool,
+    forces_valid: bool,
+    moved: Option<bool>,
+    drifted: bool,
+    max_overlap_ratio: f64,
+}
+
+impl DemSolver {
+    /// The window of `part` cut from this (whole) state: particles `lo..hi` with their list
+    /// entries (the right ghost chunk without its own, whose job runs on the next rank), the
+    /// gas at them and their heat rates.
+    pub(crate) fn cut_window(&self, part: &Part) -> DemSolver {
+        let (lo, hi) = (part.lo, part.hi);
+        let l = &self.list;
+        let e0 = l.start.get(lo).copied().unwrap_or(0) as usize;
+        let e1 = l.start.get(part.own.end).copied().unwrap_or(0) as usize;
+        let mut start: Vec<u32> = (lo..=part.own.end)
+            .map(|i| l.start[i] - e0 as u32)
+            .collect();
+        start.resize(hi - lo + 1, (e1 - e0) as u32);
+        let j = l.j[e0..e1]
+            .iter()
+            .map(|&j| if j >= WALL_KEY0 { j } else { j - lo as u32 })
+            .collect();
+        let cs = &l.chunk_start;
+        let c1 = if part.chunks.is_empty() {
+            part.first_chunk
+        } else {
+            (part.chunks.end + 1).min(cs.len() - 1)
+        };
+        let chunk_start = cs[part.first_chunk..=c1]
+            .iter()
+            .map(|&c| c - lo as u32)
+            .collect();
+        let heat_rate = if self.heat_rate.len() == self.len() {
+            self.heat_rate[lo..hi].to_vec()
+        } else {
+            Vec::new()
+        };
+        let x_ref = if l.x_ref.len() == self.len() {
+            l.x_ref[lo..hi].to_vec()
+        } else {
+            Vec::new()
+        };
+        DemSolver {
+            params: self.params.clone(),
+            particles: self.particles.slice(lo..hi),
+            list: NeighbourList {
+                start,
+                j,
+                key: l.key[e0..e1].to_vec(),
+                xi: l.xi[e0..e1].to_vec(),
+                touch: l.touch.get(e0..e1).map(|t| t.to_vec()).unwrap_or_default(),
+                chunk_start,
+                x_ref,
+                builds: l.builds,
+                checked: Checked(true),
+            },
+            kernel: self.kernel.clone(),
+            time: self.time,
+            steps: self.steps,
+            gas: self.gas.slice(lo..hi),
+            heat_rate,
+            heat_rate_valid: self.heat_rate_valid,
+            forces_valid: self.forces_valid,
+            moved: self.moved,
+            stencils: Default::default(),
+            drifted: self.drifted,
+            max_overlap_ratio: self.max_overlap_ratio,
+            wall_force: self.wall_force,
+            warnings: Vec::new(),
+            all_fixed: self.all_fixed,
+            contact_path: self.contact_path,
+            force_isa: self.force_isa,
+            skips: self.skips,
+            window: None,
+        }
+    }
+
+    fn collected(&self) -> Collected {
+        let own = self.local().owned;
+        let l = &self.list;
+        let lo = self.window_part().lo as u32;
+        let (e0, e1) = (l.start[own.start] as usize, l.start[own.end] as usize);
+        Collected {
+            particles: self.particles.slice(own.clone()),
+            counts: l.start[own.clone()]
+                .iter()
+                .zip(&l.start[own.start + 1..=own.end])
+                .map(|(a, b)| b - a)
+                .collect(),
+            j: l.j[e0..e1]
+                .iter()
+                .map(|&j| if j >= WALL_KEY0 { j } else { j + lo })
+                .collect(),
+            key: l.key[e0..e1].to_vec(),
+            xi: l.xi[e0..e1].to_vec(),
+            touch: l.touch[e0..e1].to_vec(),
+            x_ref: l
+                .x_ref
+                .get(own.clone())
+                .map(|x| x.to_vec())
+                .unwrap_or_default(),
+            gas: self.gas.slice(own.clone()),
+            heat_rate: self
+                .heat_rate
+                .get(own)
+                .map(|h| h.to_vec())
+                .unwrap_or_default(),
+            chunk_walls: self
+                .window
+                .as_ref()
+                .map(|w| w.chunk_walls.clone())
+                .unwrap_or_default(),
+        }
+    }
+
+    fn scalars(&self) -> Scalars {
+        Scalars {
+            time: self.time,
+            steps: self.steps,
+            heat_rate_valid: self.heat_rate_valid,
+            forces_valid: self.forces_valid,
+            moved: self.moved,
+            drifted: self.drifted,
+            max_overlap_ratio: self.max_overlap_ratio,
+        }
+    }
+
+    /// Put the ranks' collected windows (rank order) back into this whole state.
+    fn put_back(&mut self, parts: Vec<Collected>, s: Scalars) {
+        let n = self.len();
+        let mut p = Particles::default();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        let (mut j, mut key, mut xi, mut touch) = (vec![], vec![], vec![], vec![]);
+        let (mut x_ref, mut heat_rate) = (Vec::new(), Vec::new());
+        let mut gas = super::GasAtParticles::default();
+        let mut wall = [[0.0; 3]; 6];
+        for c in parts {
+            p.append(c.particles);
+            for k in c.counts {
+                start.push(start.last().copied().unwrap_or(0) + k);
+            }
+            j.extend(c.j);
+            key.extend(c.key);
+            xi.extend(c.xi);
+            touch.extend(c.touch);
+            x_ref.extend(c.x_ref);
+            heat_rate.extend(c.heat_rate);
+            gas.append(c.gas);
+            // The threaded pass adds the chunks' wall forces in chunk order from zero.
+            for cw in &c.chunk_walls {
+                for (w, f) in wall.iter_mut().zip(cw) {
+                    *w = add(*w, *f);
+                }
+            }
+        }
+        debug_assert_eq!(p.len(), n);
+        self.particles = p;
+        let l = &mut self.list;
+        (l.start, l.j, l.key, l.xi, l.touch) = (start, j, key, xi, touch);
+        l.x_ref = x_ref;
+        l.checked = Checked(true);
+        self.gas = gas;
+        self.heat_rate = heat_rate;
+        self.wall_force = wall;
+        self.time = s.time;
+        self.steps = s.steps;
+        self.heat_rate_valid = s.heat_rate_valid;
+        self.forces_valid = s.forces_valid;
+        self.moved = s.moved;
+        self.drifted = s.drifted;
+        self.max_overlap_ratio = s.max_overlap_ratio;
+    }
+
+    pub(crate) fn window_part(&self) -> &Part {
+        self.window.as_ref().expect("a window").part()
+    }
+
+    /// Local ranges of this window (the whole solver when not decomposed).
+    pub(crate) fn local(&self) -> Local {
+        match &self.window {
+            Some(w) => w.part().local(),
+            None => {
+                let m = self.list.chunks();
+                Local {
+                    owned: 0..self.len(),
+                    parity: 0,
+                    jobs: 0..m,
+                    owned_chunks: 0..m,
+                }
+            }
+        }
+    }
+
+    /// Collect every rank's window on rank 0 (into its mirror); the others' windows stay.
+    pub(crate) fn collect(&mut self, what: Which) {
+        let Some(ctx) = self.window.as_ref() else {
+            return;
+        };
+        let c = bincode::serialize(&self.collected()).expect("plain data serializes");
+        let mut to = vec![Vec::new(); ctx.parts.len()];
+        to[0] = c;
+        let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        if ctx.me() == 0 {
+            let parts = got
+                .iter()
+                .map(|b| bincode::deserialize(b).expect("a rank's window decodes"))
+                .collect();
+            let s = self.scalars();
+            let ctx = self.window.as_mut().expect("a window");
+            let mirror = ctx.mirror.as_mut().expect("rank 0 holds the mirror");
+            mirror.put_back(parts, s);
+        }
+    }
+
+    /// Hand out the windows of rank 0's mirror (cut anew: after a rebuild the chunks
+    /// change); returns this rank's window, holding `ctx`.
+    pub(crate) fn hand_out(mut ctx: Box<WindowCtx>, like: Settings, what: Which) -> DemSolver {
+        let ranks = ctx.comm.size();
+        let mut to = vec![Vec::new(); ranks];
+        if let Some(m) = &ctx.mirror {
+            let parts = partition(&m.list.chunk_start, ranks);
+            for (r, t) in to.iter_mut().enumerate() {
+                *t = bincode::serialize(&(m.cut_window(&parts[r]), &parts))
+                    .expect("plain data serializes");
+            }
+        }
+        let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        let (mut w, parts): (DemSolver, Vec<Part>) =
+            bincode::deserialize(&got[0]).expect("rank 0's window decodes");
+        (w.skips, w.contact_path, w.force_isa) = like;
+        ctx.parts = parts;
+        ctx.chunk_walls = vec![[[0.0; 3]; 6]; ctx.part().chunks.len()];
+        w.window = Some(ctx);
+        w
+    }
+
+    /// A solver with no particles and this one's settings (a place holder).
+    pub(crate) fn empty_like(&self) -> DemSolver {
+        let none = Part {
+            lo: 0,
+            hi: 0,
+            own: 0..0,
+            chunks: 0..0,
+            first_chunk: 0,
+        };
+        let mut e = self.cut_window(&none);
+        e.list.chunk_start = vec![0];
+        e
+    }
+
+    /// The collective neighbour-list rebuild: rank 0 rebuilds the collected whole state as
+    /// the threaded run does (re-sort, list, history, chunks), then hands out new windows.
+    pub(crate) fn window_rebuild(&mut self) {
+        self.collect(Which::Rebuild);
+        let mut ctx = self.window.take().expect("a window");
+        if let Some(m) = ctx.mirror.as_mut() {
+            m.rebuild();
+        }
+        let like = (self.skips, self.contact_path, self.force_isa);
+        *self = DemSolver::hand_out(ctx, like, Which::Rebuild);
+    }
+
+    /// The ghosts' positions, velocities and spins from their owners.
+    pub(crate) fn exchange_ghosts(&mut self) {
+        let Some(ctx) = self.window.as_ref() else {
+            return;
+        };
+        let me = ctx.me();
+        let mine = ctx.part().clone();
+        let p = &self.particles;
+        let to: Vec<Vec<u8>> = ctx
+            .parts
+            .iter()
+            .enumerate()
+            .map(|(s, q)| {
+                let (a, b) = (mine.own.start.max(q.lo), mine.own.end.min(q.hi));
+                if s == me || a >= b {
+                    return Vec::new();
+                }
+                let r = a - mine.lo..b - mine.lo;
+                bincode::serialize(&(a, &p.x[r.clone()], &p.v[r.clone()], &p.w[r]))
+                    .expect("plain data serializes")
+            })
+            .collect();
+        let got = ctx.all_to_all(&ctx.traffic.ghosts, to);
+        let p = &mut self.particles;
+        for b in got.iter().filter(|b| !b.is_empty()) {
+            let (a, x, v, w): (usize, Vec<V3>, Vec<V3>, Vec<V3>) =
+                bincode::deserialize(b).expect("ghosts decode");
+            let k = a - mine.lo;
+            p.x[k..k + x.len()].copy_from_slice(&x);
+            p.v[k..k + v.len()].copy_from_slice(&v);
+            p.w[k..k + w.len()].copy_from_slice(&w);
+        }
+    }
+
+    /// The pass reduction: the first escaped particle (lowest global index: id, position),
+    /// whether one moved more than skin/2, the worst overlap (ratio, ids; ties by ids).
+    pub(crate) fn reduce_pass(&self, local: PassOut) -> PassOut {
+        let Some(ctx) = self.window.as_ref() else {
+            return local;
+        };
+        let b = bincode::serialize(&local).expect("plain data serializes");
+        let all: Vec<PassOut> = ctx
+            .all_gather(&ctx.traffic.reductions, b)
+            .iter()
+            .map(|b| bincode::deserialize(b).expect("a reduction decodes"))
+            .collect();
+        let mut out = PassOut {
+            escaped: None,
+            moved: false,
+            worst: (0.0, u32::MAX, u32::MAX),
+        };
+        for o in all {
+            if let Some(e) = o.escaped {
+                if out.escaped.is_none_or(|f| e.0 < f.0) {
+                    out.escaped = Some(e);
+                }
+            }
+            out.moved |= o.moved;
+            let b = o.worst;
+            if b.0 > out.worst.0 || (b.0 == out.worst.0 && (b.1, b.2) < (out.worst.1, out.worst.2))
+            {
+                out.worst = b;
+            }
+        }
+        out
+    }
+
+    /// Whether any rank asks to stop (rank 0's `stop`, the others have none).
+    pub(crate) fn window_stop(&self, stop: &dyn Fn() -> Option<String>) -> Option<String> {
+        let Some(ctx) = self.window.as_ref() else {
+            return stop();
+        };
+        let why = if ctx.me() == 0 { stop() } else { None };
+        let b = ctx.broadcast(
+            &ctx.traffic.reductions,
+            bincode::serialize(&why).expect("plain data serializes"),
+        );
+        bincode::deserialize(&b).expect("a stop request decodes")
+    }
+
+    /// Whether some particle moved more than skin/2 since the list build, on any rank.
+    pub(crate) fn window_needs_rebuild(&self) -> bool {
+        let own = self.local().owned;
+        let lim = 0.25 * self.params.skin * self.params.skin;
+        let l = &self.list;
+        let moved = l.x_ref.len() != self.len()
+            || own.clone().any(|i| {
+                crate::vec3::norm2(crate::vec3::sub(self.particles.x[i], l.x_ref[i])) > lim
+            });
+        self.reduce_pass(PassOut {
+            escaped: None,
+            moved,
+            worst: (0.0, u32::MAX, u32::MAX),
+        })
+        .moved
+    }
+}
+
+/// What a window takes from its rank's solver rather than from rank 0 (not saved state).
+pub(crate) type Settings = (Skips, ContactPath, ForceIsa);
+
+/// What a force or drift pass found, to be reduced over the ranks.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub(crate) struct PassOut {
+    /// (global index, id, position) of the first particle outside the box.
+    pub(crate) escaped: Option<(usize, u32, V3)>,
+    pub(crate) moved: bool,
+    pub(crate) worst: (f64, u32, u32),
+}
+
+/// Which counter a window transfer goes to.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Which {
+    Rebuild,
+    MacroStep,
+}
+
+impl Which {
+    fn counter(self, t: &Traffic) -> &std::sync::atomic::AtomicU64 {
+        match self {
+            Which::Rebuild => &t.rebuilds,
+            Which::MacroStep => &t.macro_steps,
+        }
+    }
+}
+
+impl PartialEq for WindowCtx {
+    /// A window's place takes no part in comparisons of states.
+    fn eq(&self, _: &WindowCtx) -> bool {
+        true
+    }
+}
