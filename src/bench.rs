@@ -4,6 +4,7 @@ pub mod coupled;
 pub mod dem;
 pub mod gas;
 pub mod precision;
+pub mod ranks;
 pub mod skips;
 pub mod stability;
 

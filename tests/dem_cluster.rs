@@ -7,7 +7,7 @@
 mod common;
 
 use common::lattice::solver;
-use hotbed::dem::cluster::{self, Comm, ThreadComm, Traffic};
+use hotbed::dem::cluster::{self, Comm, Session, ThreadComm, Traffic};
 use hotbed::dem::{DemFields, DemSolver, GasFields};
 use hotbed::scene::Integrator;
 use std::sync::Arc;
@@ -57,6 +57,7 @@ fn decomposed(
         .map(|c| std::thread::spawn(move || cluster::serve(Arc::new(c)).unwrap()))
         .collect();
     let traffic = Arc::new(Traffic::default());
+    let mut session = Session::new(root, traffic.clone());
     let mut s = solver(integrator);
     let h = SUB as f64 * s.params.dt;
     let g = gas(s.kernel.grid.cells());
@@ -64,13 +65,13 @@ fn decomposed(
     let out = (0..STEPS)
         .map(|_| {
             let gas = with_gas.then_some(&g);
-            cluster::advance_on(&mut s, &root, &traffic, h, gas, &|| None).unwrap();
+            session.advance(&mut s, h, gas, &|| None).unwrap();
             chunks.push(s.list.chunks());
             let f = gas.map(|g| s.coupling_fields(g, h));
             (bincode::serialize(&s).unwrap(), f)
         })
         .collect();
-    cluster::quit(&*root);
+    session.quit();
     for w in workers {
         w.join().unwrap();
     }
@@ -123,4 +124,56 @@ fn euler_with_gas_is_the_threaded_run_on_any_number_of_ranks() {
 #[test]
 fn velocity_verlet_with_gas_is_the_threaded_run_on_any_number_of_ranks() {
     check(Integrator::VelocityVerlet, true);
+}
+
+/// A master that goes back: a copy of the state before a step, the step, the copy put back and
+/// the step again (and a state restored from its bytes, as a checkpoint is): the windows are
+/// handed out anew whenever the state is not the one they hold, and the run stays the threaded
+/// one's.
+#[test]
+fn going_back_to_an_earlier_state_hands_the_windows_out_again() {
+    let run = |ranks: Option<usize>| -> Vec<Vec<u8>> {
+        let mut s = solver(Integrator::Euler);
+        let h = SUB as f64 * s.params.dt;
+        let g = gas(s.kernel.grid.cells());
+        let mut session = ranks.map(|n| {
+            let mut comms = ThreadComm::group(n).into_iter();
+            let root: Arc<dyn Comm> = Arc::new(comms.next().unwrap());
+            for c in comms {
+                std::thread::spawn(move || cluster::serve(Arc::new(c)).unwrap());
+            }
+            Session::new(root, Arc::new(Traffic::default()))
+        });
+        let mut step = |s: &mut DemSolver| {
+            match session.as_mut() {
+                Some(x) => x.advance(s, h, Some(&g), &|| None).unwrap(),
+                None => s.advance(h, Some(&g)).unwrap(),
+            }
+            let _ = s.coupling_fields(&g, h);
+        };
+        let mut out = Vec::new();
+        for k in 0..12 {
+            let before = s.clone();
+            step(&mut s);
+            if k % 3 == 1 {
+                s = before;
+                step(&mut s);
+            }
+            if k % 4 == 2 {
+                s = bincode::deserialize(&bincode::serialize(&s).unwrap()).unwrap();
+            }
+            out.push(bincode::serialize(&s).unwrap());
+        }
+        if let Some(x) = session {
+            x.quit();
+        }
+        out
+    };
+    let reference = run(None);
+    for ranks in [2, 3] {
+        assert!(
+            run(Some(ranks)) == reference,
+            "{ranks} ranks went another way"
+        );
+    }
 }

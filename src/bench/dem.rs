@@ -91,7 +91,7 @@ origin = [0.0, 0.0, 0.0]
 }
 
 /// Box height that holds `n` particles as a settled bed with head room \[m\].
-fn bench_height(n: usize) -> f64 {
+pub fn bench_height(n: usize) -> f64 {
     let layer = 95.0 * 6.0; // lattice particles per layer at spacing 1.1 d
     ((n as f64 / layer).ceil() * 0.0022 + 0.01).max(0.05)
 }

@@ -35,44 +35,154 @@ use crate::{DemError, DemSolver};
 use hotbed_model::properties::PropertyLaw;
 use hotbed_model::scene::Skips;
 use serde::{Deserialize, Serialize};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
 /// What rank 0 tells the others at every communication step.
 #[derive(Serialize, Deserialize)]
 #[allow(clippy::large_enum_variant)] // one a step, serialized at once
 enum Command {
-    /// Advance the windows about to be handed out by `h` \[s\] (with the gas, its property
-    /// law's name and reference temperature, and the porosity mapped at the current positions).
+    /// Advance the windows by `h` \[s\] (with the gas, its property law's name and reference
+    /// temperature, and the porosity mapped at the current positions): new windows handed out
+    /// (`full`), or the ones the ranks hold with the heat rates rank 0 mapped since.
     Advance {
         h: f64,
         gas: Option<(GasFields, String, f64)>,
         porosity: Vec<f64>,
         skips: Skips,
+        full: bool,
     },
     /// The run is over.
     Quit,
 }
 
-/// Ranks and their counters.
-type Ranks = (Arc<dyn Comm>, Arc<Traffic>);
+/// Tags of collected states, unique in this process.
+static NEXT_TAG: AtomicU64 = AtomicU64::new(1);
 
-/// The ranks this process's DEM units step on (installed on rank 0).
-static INSTALLED: Mutex<Option<Ranks>> = Mutex::new(None);
+/// Rank 0's side of a decomposed run: its own window between communication steps, and the
+/// tag of the whole state the windows hold.
+pub struct Session {
+    comm: Arc<dyn Comm>,
+    traffic: Arc<Traffic>,
+    window: Option<DemSolver>,
+    tag: u64,
+}
+
+impl Session {
+    /// Rank 0's side on `comm` (the other ranks run [`serve`]), counting into `traffic`.
+    pub fn new(comm: Arc<dyn Comm>, traffic: Arc<Traffic>) -> Session {
+        assert_eq!(comm.rank(), 0, "a session runs on rank 0");
+        Session {
+            comm,
+            traffic,
+            window: None,
+            tag: 0,
+        }
+    }
+
+    /// The counters of what this rank sent.
+    pub fn traffic(&self) -> &Arc<Traffic> {
+        &self.traffic
+    }
+
+    /// End the other ranks' [`serve`].
+    pub fn quit(&self) {
+        quit(&*self.comm);
+    }
+
+    /// Advance the whole state `dem` by `h` on the ranks: [`DemSolver::advance_polled`]'s
+    /// bits. The windows are handed out from `dem` unless they hold it already (it is the
+    /// state they were collected into last, changed since only by its coupling fields: then
+    /// only the heat rates go out); after the DEM steps what changed is collected into `dem`.
+    pub fn advance(
+        &mut self,
+        dem: &mut DemSolver,
+        h: f64,
+        gas: Option<&GasFields>,
+        stop: &dyn Fn() -> Option<String>,
+    ) -> Result<(), DemError> {
+        // Refused before anything is sent, as the threaded advance refuses it.
+        let nsub = dem.substeps(h)?;
+        let porosity = match gas {
+            Some(g) => {
+                // What the threaded step's heat_particles does first, here on the whole state.
+                dem.ensure_heat_rates(g, h);
+                dem.porosity()
+            }
+            None => Vec::new(),
+        };
+        let law = |g: &GasFields| {
+            PropertyLaw::ALL
+                .iter()
+                .find(|(l, _)| *l == g.properties)
+                .map_or("constant", |(_, n)| n)
+                .to_string()
+        };
+        let full = self.window.is_none() || dem.sync_tag() != Some(self.tag);
+        let cmd = Command::Advance {
+            h,
+            gas: gas.map(|g| (g.clone(), law(g), g.t_ref)),
+            porosity: porosity.clone(),
+            skips: dem.skips,
+            full,
+        };
+        let b = bincode::serialize(&cmd).expect("plain data serializes");
+        let t = &self.traffic;
+        t.add(&t.macro_steps, b.len() * (self.comm.size() - 1));
+        self.comm.broadcast(0, b);
+        let settings = (dem.skips, dem.contact_path(), dem.force_isa());
+        let placeholder = dem.empty_like();
+        let whole = std::mem::replace(dem, placeholder);
+        let mut w = match self.window.take() {
+            Some(mut w) if !full => {
+                let ctx = w.window.as_mut().expect("a window");
+                ctx.porosity = porosity;
+                ctx.mirror = Some(Box::new(whole));
+                w.receive_heat_rates();
+                w
+            }
+            _ => {
+                let ctx = Box::new(WindowCtx {
+                    comm: self.comm.clone(),
+                    traffic: self.traffic.clone(),
+                    parts: Vec::new(),
+                    porosity,
+                    chunk_walls: Vec::new(),
+                    mirror: Some(Box::new(whole)),
+                });
+                DemSolver::hand_out(ctx, settings, Which::MacroStep)
+            }
+        };
+        let r = w.advance_polled(h, gas, stop);
+        w.collect(Which::MacroStep);
+        let ctx = w.window.as_mut().expect("a window");
+        *dem = *ctx.mirror.take().expect("rank 0 keeps the whole state");
+        self.tag = NEXT_TAG.fetch_add(1, Ordering::Relaxed);
+        dem.set_sync_tag(self.tag);
+        self.window = Some(w);
+        t.comm_steps.fetch_add(1, Ordering::Relaxed);
+        t.dem_steps.fetch_add(nsub as u64, Ordering::Relaxed);
+        r
+    }
+}
+
+/// The session this process's DEM units step on (installed on rank 0).
+static INSTALLED: Mutex<Option<Session>> = Mutex::new(None);
 
 /// On rank 0: from now on every [`crate::DemUnit`] of this process advances its particles on
-/// the ranks of `comm` (the others run [`serve`]). Returns the counters of what they send.
+/// the ranks of `comm` (the others run [`serve`]). Returns the counters of what it sends.
 pub fn install(comm: Arc<dyn Comm>) -> Arc<Traffic> {
     let traffic = Arc::new(Traffic::default());
-    *INSTALLED.lock().unwrap_or_else(|e| e.into_inner()) = Some((comm, traffic.clone()));
+    *INSTALLED.lock().unwrap_or_else(|e| e.into_inner()) =
+        Some(Session::new(comm, traffic.clone()));
     traffic
 }
 
 /// On rank 0, at the end: the other ranks' [`serve`] returns; the units step on their own
 /// threads again.
 pub fn finish() {
-    if let Some((comm, _)) = INSTALLED.lock().unwrap_or_else(|e| e.into_inner()).take() {
-        quit(&*comm);
+    if let Some(s) = INSTALLED.lock().unwrap_or_else(|e| e.into_inner()).take() {
+        s.quit();
     }
 }
 
@@ -81,123 +191,80 @@ pub fn quit(comm: &dyn Comm) {
     comm.broadcast(0, bincode::serialize(&Command::Quit).expect("serializes"));
 }
 
-/// The counters of the installed ranks, if any.
+/// The counters of the installed session, if any.
 pub fn traffic() -> Option<Arc<Traffic>> {
     INSTALLED
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .as_ref()
-        .map(|(_, t)| t.clone())
+        .map(|s| s.traffic.clone())
 }
 
-/// [`DemSolver::advance_polled`] on the installed ranks, or on this process's threads if
-/// none are installed: the same bits either way.
+/// [`DemSolver::advance_polled`] on the installed session's ranks, or on this process's
+/// threads if none is installed: the same bits either way.
 pub fn advance(
     dem: &mut DemSolver,
     h: f64,
     gas: Option<&GasFields>,
     stop: &dyn Fn() -> Option<String>,
 ) -> Result<(), DemError> {
-    let installed = INSTALLED.lock().unwrap_or_else(|e| e.into_inner()).clone();
-    match installed {
-        Some((comm, traffic)) => advance_on(dem, &comm, &traffic, h, gas, stop),
+    let mut installed = INSTALLED.lock().unwrap_or_else(|e| e.into_inner());
+    match installed.as_mut() {
+        Some(s) => s.advance(dem, h, gas, stop),
         None => dem.advance_polled(h, gas, stop),
     }
 }
 
-/// On rank 0: advance the whole state `dem` by `h` on the ranks of `comm` (the others run
-/// [`serve`] on theirs): the windows are handed out, stepped and collected back into `dem`.
-pub fn advance_on(
-    dem: &mut DemSolver,
-    comm: &Arc<dyn Comm>,
-    traffic: &Arc<Traffic>,
-    h: f64,
-    gas: Option<&GasFields>,
-    stop: &dyn Fn() -> Option<String>,
-) -> Result<(), DemError> {
-    assert_eq!(comm.rank(), 0, "cluster::advance_on runs on rank 0");
-    // Refused before anything is sent, as the threaded advance refuses it.
-    let nsub = dem.substeps(h)?;
-    let porosity = match gas {
-        Some(g) => {
-            // What the threaded step's heat_particles does first, here on the whole state.
-            dem.ensure_heat_rates(g, h);
-            dem.porosity()
-        }
-        None => Vec::new(),
-    };
-    let law = |g: &GasFields| {
-        PropertyLaw::ALL
-            .iter()
-            .find(|(l, _)| *l == g.properties)
-            .map_or("constant", |(_, n)| n)
-            .to_string()
-    };
-    let cmd = Command::Advance {
-        h,
-        gas: gas.map(|g| (g.clone(), law(g), g.t_ref)),
-        porosity: porosity.clone(),
-        skips: dem.skips,
-    };
-    let b = bincode::serialize(&cmd).expect("plain data serializes");
-    traffic.add(&traffic.macro_steps, b.len() * (comm.size() - 1));
-    comm.broadcast(0, b);
-    let placeholder = dem.empty_like();
-    let like = std::mem::replace(dem, placeholder);
-    let ctx = Box::new(WindowCtx {
-        comm: comm.clone(),
-        traffic: traffic.clone(),
-        parts: Vec::new(),
-        porosity,
-        chunk_walls: Vec::new(),
-        mirror: None,
-    });
-    let mut ctx = ctx;
-    let settings = (like.skips, like.contact_path(), like.force_isa());
-    ctx.mirror = Some(Box::new(like));
-    let mut w = DemSolver::hand_out(ctx, settings, Which::MacroStep);
-    let r = w.advance_polled(h, gas, stop);
-    w.collect(Which::MacroStep);
-    let ctx = w.window.take().expect("a window");
-    *dem = *ctx.mirror.expect("rank 0 keeps the mirror");
-    traffic.comm_steps.fetch_add(1, Ordering::Relaxed);
-    traffic.dem_steps.fetch_add(nsub as u64, Ordering::Relaxed);
-    r
-}
-
-/// On every rank but 0: step the windows rank 0 hands out until it calls [`finish`].
+/// On every rank but 0: step the windows rank 0 hands out until it ends the run.
 pub fn serve(comm: Arc<dyn Comm>) -> Result<(), String> {
     let traffic = Arc::new(Traffic::default());
+    let mut kept: Option<DemSolver> = None;
     loop {
         let b = comm.broadcast(0, Vec::new());
         let cmd: Command =
             bincode::deserialize(&b).map_err(|e| format!("rank 0's command: {e}"))?;
-        let (h, gas, porosity, skips) = match cmd {
+        let (h, gas, porosity, skips, full) = match cmd {
             Command::Quit => return Ok(()),
             Command::Advance {
                 h,
                 gas,
                 porosity,
                 skips,
-            } => (h, gas, porosity, skips),
+                full,
+            } => (h, gas, porosity, skips, full),
         };
         let gas = gas.map(|(mut g, law, t_ref)| {
             g.properties = PropertyLaw::from_name(&law).unwrap_or_default();
             g.t_ref = t_ref;
             g
         });
-        let ctx = Box::new(WindowCtx {
-            comm: comm.clone(),
-            traffic: traffic.clone(),
-            parts: Vec::new(),
-            porosity,
-            chunk_walls: Vec::new(),
-            mirror: None,
-        });
-        let like = (skips, ContactPath::Auto, ForceIsa::Auto);
-        let mut w = DemSolver::hand_out(ctx, like, Which::MacroStep);
+        let mut w = match kept.take() {
+            Some(mut w) if !full => {
+                let ctx = w.window.as_mut().expect("a window");
+                ctx.porosity = porosity;
+                w.receive_heat_rates();
+                w
+            }
+            Some(_) | None if !full => {
+                return Err("rank 0 kept windows this rank does not hold".into());
+            }
+            _ => {
+                let ctx = Box::new(WindowCtx {
+                    comm: comm.clone(),
+                    traffic: traffic.clone(),
+                    parts: Vec::new(),
+                    porosity,
+                    chunk_walls: Vec::new(),
+                    mirror: None,
+                });
+                let like = (skips, ContactPath::Auto, ForceIsa::Auto);
+                DemSolver::hand_out(ctx, like, Which::MacroStep)
+            }
+        };
+        w.skips = skips;
         // Errors are found by every rank alike; rank 0 reports them.
         let _ = w.advance_polled(h, gas.as_ref(), &|| None);
         w.collect(Which::MacroStep);
+        kept = Some(w);
     }
 }

@@ -103,6 +103,20 @@ pub struct DemSolver {
     /// This rank's share of a decomposed run ([`crate::cluster`]); None: the whole state.
     #[serde(skip)]
     pub(crate) window: Option<Box<WindowCtx>>,
+    /// The tag of the decomposed run's collection this state came from (rank 0: the ranks'
+    /// windows still hold it while the tags agree; a copy keeps the tag of its moment).
+    #[serde(skip)]
+    sync: SyncTag,
+}
+
+/// A tag that takes no part in comparisons of states.
+#[derive(Clone, Copy, Debug, Default)]
+struct SyncTag(Option<u64>);
+
+impl PartialEq for SyncTag {
+    fn eq(&self, _: &SyncTag) -> bool {
+        true
+    }
 }
 
 impl DemSolver {
@@ -180,6 +194,7 @@ impl DemSolver {
             force_isa: ForceIsa::Auto,
             skips: Skips::default(),
             window: None,
+            sync: SyncTag::default(),
         };
         s.rebuild();
         Ok(s)
@@ -325,6 +340,15 @@ impl DemSolver {
     /// The force pass's instruction set as set by [`DemSolver::set_force_isa`].
     pub fn force_isa(&self) -> ForceIsa {
         self.force_isa
+    }
+
+    /// The tag of the decomposed run's collection this state came from ([`crate::cluster`]).
+    pub(crate) fn sync_tag(&self) -> Option<u64> {
+        self.sync.0
+    }
+
+    pub(crate) fn set_sync_tag(&mut self, tag: u64) {
+        self.sync = SyncTag(Some(tag));
     }
 
     /// The contact path as set by [`DemSolver::set_contact_path`].

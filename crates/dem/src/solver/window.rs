@@ -7,7 +7,6 @@ use crate::batch::ContactPath;
 use crate::cluster::{sent, Comm, Traffic};
 use crate::isa::ForceIsa;
 use crate::neighbour::{Checked, NeighbourList, WALL_KEY0};
-use crate::particles::Particles;
 use crate::vec3::{add, V3};
 use hotbed_model::scene::Skips;
 use serde::{Deserialize, Serialize};
@@ -167,19 +166,22 @@ impl Part {
     }
 }
 
-/// One rank's owned particles as collected on rank 0.
+/// What changes in one rank's owned particles while they step (the rest, ids, sizes, list
+/// partners and reference positions, changes only at a rebuild, which rank 0 does itself).
 #[derive(Serialize, Deserialize)]
 struct Collected {
-    particles: Particles,
-    /// Entries per owned particle, partners in global indices.
-    counts: Vec<u32>,
-    j: Vec<u32>,
-    key: Vec<u32>,
+    /// Global index of the first owned particle.
+    lo: usize,
+    x: Vec<V3>,
+    v: Vec<V3>,
+    w: Vec<V3>,
+    temperature: Vec<f64>,
+    force: Vec<V3>,
+    torque: Vec<V3>,
+    /// Springs and touch flags of the owned particles' entries.
     xi: Vec<V3>,
     touch: Vec<u8>,
-    x_ref: Vec<V3>,
     gas: super::GasAtParticles,
-    heat_rate: Vec<f64>,
     chunk_walls: Vec<[V3; 6]>,
 }
 
@@ -264,39 +266,26 @@ impl DemSolver {
             force_isa: self.force_isa,
             skips: self.skips,
             window: None,
+            sync: Default::default(),
         }
     }
 
     fn collected(&self) -> Collected {
         let own = self.local().owned;
         let l = &self.list;
-        let lo = self.window_part().lo as u32;
         let (e0, e1) = (l.start[own.start] as usize, l.start[own.end] as usize);
+        let p = &self.particles;
         Collected {
-            particles: self.particles.slice(own.clone()),
-            counts: l.start[own.clone()]
-                .iter()
-                .zip(&l.start[own.start + 1..=own.end])
-                .map(|(a, b)| b - a)
-                .collect(),
-            j: l.j[e0..e1]
-                .iter()
-                .map(|&j| if j >= WALL_KEY0 { j } else { j + lo })
-                .collect(),
-            key: l.key[e0..e1].to_vec(),
+            lo: self.window_part().own.start,
+            x: p.x[own.clone()].to_vec(),
+            v: p.v[own.clone()].to_vec(),
+            w: p.w[own.clone()].to_vec(),
+            temperature: p.temperature[own.clone()].to_vec(),
+            force: p.force[own.clone()].to_vec(),
+            torque: p.torque[own.clone()].to_vec(),
             xi: l.xi[e0..e1].to_vec(),
             touch: l.touch[e0..e1].to_vec(),
-            x_ref: l
-                .x_ref
-                .get(own.clone())
-                .map(|x| x.to_vec())
-                .unwrap_or_default(),
-            gas: self.gas.slice(own.clone()),
-            heat_rate: self
-                .heat_rate
-                .get(own)
-                .map(|h| h.to_vec())
-                .unwrap_or_default(),
+            gas: self.gas.slice(own),
             chunk_walls: self
                 .window
                 .as_ref()
@@ -317,28 +306,29 @@ impl DemSolver {
         }
     }
 
-    /// Put the ranks' collected windows (rank order) back into this whole state.
+    /// Put the ranks' collected windows (rank order) back into this whole state, which
+    /// holds everything else as the windows were handed out from it.
     fn put_back(&mut self, parts: Vec<Collected>, s: Scalars) {
         let n = self.len();
-        let mut p = Particles::default();
-        let mut start = Vec::with_capacity(n + 1);
-        start.push(0u32);
-        let (mut j, mut key, mut xi, mut touch) = (vec![], vec![], vec![], vec![]);
-        let (mut x_ref, mut heat_rate) = (Vec::new(), Vec::new());
-        let mut gas = super::GasAtParticles::default();
         let mut wall = [[0.0; 3]; 6];
+        let with_gas = parts.iter().any(|c| !c.gas.u.is_empty());
+        let mut gas = super::GasAtParticles::default();
         for c in parts {
-            p.append(c.particles);
-            for k in c.counts {
-                start.push(start.last().copied().unwrap_or(0) + k);
+            let r = c.lo..c.lo + c.x.len();
+            let p = &mut self.particles;
+            p.x[r.clone()].copy_from_slice(&c.x);
+            p.v[r.clone()].copy_from_slice(&c.v);
+            p.w[r.clone()].copy_from_slice(&c.w);
+            p.temperature[r.clone()].copy_from_slice(&c.temperature);
+            p.force[r.clone()].copy_from_slice(&c.force);
+            p.torque[r.clone()].copy_from_slice(&c.torque);
+            let l = &mut self.list;
+            let (e0, e1) = (l.start[r.start] as usize, l.start[r.end] as usize);
+            l.xi[e0..e1].copy_from_slice(&c.xi);
+            l.touch[e0..e1].copy_from_slice(&c.touch);
+            if with_gas {
+                gas.append(c.gas);
             }
-            j.extend(c.j);
-            key.extend(c.key);
-            xi.extend(c.xi);
-            touch.extend(c.touch);
-            x_ref.extend(c.x_ref);
-            heat_rate.extend(c.heat_rate);
-            gas.append(c.gas);
             // The threaded pass adds the chunks' wall forces in chunk order from zero.
             for cw in &c.chunk_walls {
                 for (w, f) in wall.iter_mut().zip(cw) {
@@ -346,14 +336,8 @@ impl DemSolver {
                 }
             }
         }
-        debug_assert_eq!(p.len(), n);
-        self.particles = p;
-        let l = &mut self.list;
-        (l.start, l.j, l.key, l.xi, l.touch) = (start, j, key, xi, touch);
-        l.x_ref = x_ref;
-        l.checked = Checked(true);
+        debug_assert!(!with_gas || gas.u.len() == n);
         self.gas = gas;
-        self.heat_rate = heat_rate;
         self.wall_force = wall;
         self.time = s.time;
         self.steps = s.steps;
@@ -425,6 +409,29 @@ impl DemSolver {
         ctx.chunk_walls = vec![[[0.0; 3]; 6]; ctx.part().chunks.len()];
         w.window = Some(ctx);
         w
+    }
+
+    /// Rank 0 sends every window the heat rates (and their validity) of its whole state,
+    /// mapped since the windows were collected; the others take theirs.
+    pub(crate) fn receive_heat_rates(&mut self) {
+        let ctx = self.window.as_ref().expect("a window");
+        let mut to = vec![Vec::new(); ctx.parts.len()];
+        if let Some(m) = &ctx.mirror {
+            let whole = m.heat_rate.len() == m.len();
+            for (t, q) in to.iter_mut().zip(&ctx.parts) {
+                let rates = if whole {
+                    &m.heat_rate[q.lo..q.hi]
+                } else {
+                    &[][..]
+                };
+                *t = bincode::serialize(&(m.heat_rate_valid, rates)).expect("serializes");
+            }
+        }
+        let got = ctx.all_to_all(&ctx.traffic.macro_steps, to);
+        let (valid, rates): (bool, Vec<f64>) =
+            bincode::deserialize(&got[0]).expect("heat rates decode");
+        self.heat_rate_valid = valid;
+        self.heat_rate = rates;
     }
 
     /// A solver with no particles and this one's settings (a place holder).

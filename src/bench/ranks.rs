@@ -1,0 +1,165 @@
+//! `hotbed bench ranks`: the DEM decomposed over ranks (threads of this process joined by
+//! channels, one core each: [`crate::dem::cluster::ThreadComm`]) against the threaded DEM on as
+//! many threads, side by side in one run: the same lattice bed fluidised by a uniform upward gas,
+//! the same communication steps with their coupling fields, the same bits (checked). Prints the
+//! wall times, the bytes the ranks send per DEM step and per communication step, the time
+//! spent waiting in collectives and the particle imbalance between the ranks.
+
+use crate::bench::dem::{bench_height, bench_scene};
+use crate::dem::bed::jittered_lattice;
+use crate::dem::cluster::{self, Comm, Session, ThreadComm, Traffic};
+use crate::dem::solver::partition;
+use crate::dem::{DemSolver, GasFields};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The gas: upward at 1.5 m/s (about 1.5 u_mf of 2 mm glass), 300 K.
+fn gas(cells: usize) -> GasFields {
+    GasFields::uniform(
+        cells,
+        [0.0, 0.0, 1.5],
+        101325.0,
+        300.0,
+        1.18,
+        1.8e-5,
+        0.026,
+        1010.0,
+    )
+}
+
+fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| e.to_string())
+}
+
+/// What one side of the comparison gave.
+struct Side {
+    seconds: f64,
+    state: Vec<u8>,
+    traffic: [u64; 7],
+}
+
+/// `steps` communication steps (10 DEM steps each) on `threads` threads.
+fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, String> {
+    let mut s = bed.clone();
+    let g = gas(s.kernel.grid.cells());
+    let h = 10.0 * s.params.dt;
+    let t = Instant::now();
+    pool(threads)?.install(|| -> Result<(), String> {
+        for _ in 0..steps {
+            s.advance(h, Some(&g)).map_err(|e| e.to_string())?;
+            let _ = s.coupling_fields(&g, h);
+        }
+        Ok(())
+    })?;
+    let seconds = t.elapsed().as_secs_f64();
+    Ok(Side {
+        seconds,
+        state: bincode::serialize(&s).map_err(|e| e.to_string())?,
+        traffic: [0; 7],
+    })
+}
+
+/// The same on `ranks` ranks of one thread each.
+fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, String> {
+    let mut comms = ThreadComm::group(ranks).into_iter();
+    let root: Arc<dyn Comm> = Arc::new(comms.next().ok_or("no ranks")?);
+    let workers: Vec<_> = comms
+        .map(|c| {
+            std::thread::spawn(move || -> Result<(), String> {
+                pool(1)?.install(|| cluster::serve(Arc::new(c)))
+            })
+        })
+        .collect();
+    let traffic = Arc::new(Traffic::default());
+    let mut session = Session::new(root, traffic.clone());
+    let mut s = bed.clone();
+    let g = gas(s.kernel.grid.cells());
+    let h = 10.0 * s.params.dt;
+    let t = Instant::now();
+    let r = pool(1)?.install(|| -> Result<(), String> {
+        for _ in 0..steps {
+            session
+                .advance(&mut s, h, Some(&g), &|| None)
+                .map_err(|e| e.to_string())?;
+            let _ = s.coupling_fields(&g, h);
+        }
+        Ok(())
+    });
+    let seconds = t.elapsed().as_secs_f64();
+    session.quit();
+    for w in workers {
+        w.join().map_err(|_| "a rank panicked")??;
+    }
+    r?;
+    Ok(Side {
+        seconds,
+        state: bincode::serialize(&s).map_err(|e| e.to_string())?,
+        traffic: traffic.snapshot(),
+    })
+}
+
+/// `hotbed bench ranks`: for each bed size, threads then ranks then threads then ranks (the
+/// best of two each, so that both see the same machine).
+pub fn ranks(particles: &[usize], ranks: usize, steps: usize) -> Result<(), String> {
+    println!(
+        "DEM ranks bench: 2 mm glass lattice bed under upward gas 1.5 m/s, {steps} communication \
+         steps of 10 DEM steps (dt 2.5e-6 s) with their coupling fields; {ranks} threads vs \
+         {ranks} ranks (threads of this process, one core each, joined by channels)"
+    );
+    for &n in particles {
+        let scene = bench_scene(bench_height(n));
+        let p = jittered_lattice(&scene, n, 7).map_err(|e| e.to_string())?;
+        let bed = DemSolver::new(&scene, p).map_err(|e| e.to_string())?;
+        let (mut a, mut b): (Option<Side>, Option<Side>) = (None, None);
+        for _ in 0..2 {
+            let x = threaded(&bed, ranks, steps)?;
+            let y = decomposed(&bed, ranks, steps)?;
+            if a.as_ref().is_none_or(|a| x.seconds < a.seconds) {
+                a = Some(x);
+            }
+            if b.as_ref().is_none_or(|b| y.seconds < b.seconds) {
+                b = Some(y);
+            }
+        }
+        let (a, b) = (a.ok_or("no run")?, b.ok_or("no run")?);
+        let end: DemSolver = bincode::deserialize(&a.state).map_err(|e| e.to_string())?;
+        let parts = partition(&end.list.chunk_start, ranks);
+        let owned: Vec<usize> = parts.iter().map(|p| p.own.len()).collect();
+        let mean = end.len() as f64 / ranks as f64;
+        let imbalance = *owned.iter().max().unwrap_or(&0) as f64 / mean - 1.0;
+        let t = b.traffic;
+        let (dem_steps, comm_steps) = (t[4].max(1) as f64, t[5].max(1) as f64);
+        let psteps = end.len() as f64 * dem_steps;
+        println!(
+            "{:>8} particles: {ranks} threads {:.3} s ({:.3e} p-steps/s), {ranks} ranks {:.3} s \
+             ({:.3e} p-steps/s), ranks/threads {:.2}; same bits: {}",
+            end.len(),
+            a.seconds,
+            psteps / a.seconds,
+            b.seconds,
+            psteps / b.seconds,
+            b.seconds / a.seconds,
+            a.state == b.state
+        );
+        println!(
+            "          rank 0 sent {:.0} B per DEM step (ghosts {:.0}, reductions {:.0}), {:.0} B \
+             per communication step (windows out and in, gas), {:.0} B in rebuilds ({} builds); \
+             waited {:.1} % of the wall time in collectives; {} chunks, owned {:?} (imbalance \
+             {:.1} %)",
+            (t[0] + t[1]) as f64 / dem_steps,
+            t[0] as f64 / dem_steps,
+            t[1] as f64 / dem_steps,
+            t[3] as f64 / comm_steps,
+            t[2],
+            end.list.builds,
+            100.0 * t[6] as f64 * 1e-9 / b.seconds,
+            end.list.chunks(),
+            owned,
+            100.0 * imbalance
+        );
+    }
+    Ok(())
+}
