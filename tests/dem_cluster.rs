@@ -50,7 +50,7 @@ fn decomposed(
     ranks: usize,
     integrator: Integrator,
     with_gas: bool,
-) -> (Vec<(Vec<u8>, Option<DemFields>)>, [u64; 7], Vec<usize>) {
+) -> (Vec<(Vec<u8>, Option<DemFields>)>, [u64; 8], Vec<usize>) {
     let mut comms = ThreadComm::group(ranks).into_iter();
     let root: Arc<dyn Comm> = Arc::new(comms.next().unwrap());
     let workers: Vec<_> = comms

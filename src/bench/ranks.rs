@@ -38,7 +38,7 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
 struct Side {
     seconds: f64,
     state: Vec<u8>,
-    traffic: [u64; 7],
+    traffic: [u64; 8],
 }
 
 /// `steps` communication steps (10 DEM steps each) on `threads` threads.
@@ -58,7 +58,7 @@ fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, Strin
     Ok(Side {
         seconds,
         state: bincode::serialize(&s).map_err(|e| e.to_string())?,
-        traffic: [0; 7],
+        traffic: [0; 8],
     })
 }
 
@@ -66,14 +66,16 @@ fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, Strin
 fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, String> {
     let mut comms = ThreadComm::group(ranks).into_iter();
     let root: Arc<dyn Comm> = Arc::new(comms.next().ok_or("no ranks")?);
+    // One set of counters for all ranks: what they send in all.
+    let traffic = Arc::new(Traffic::default());
     let workers: Vec<_> = comms
         .map(|c| {
+            let t = traffic.clone();
             std::thread::spawn(move || -> Result<(), String> {
-                pool(1)?.install(|| cluster::serve(Arc::new(c)))
+                pool(1)?.install(|| cluster::serve_counted(Arc::new(c), t))
             })
         })
         .collect();
-    let traffic = Arc::new(Traffic::default());
     let mut session = Session::new(root, traffic.clone());
     let mut s = bed.clone();
     let g = gas(s.kernel.grid.cells());
@@ -145,17 +147,19 @@ pub fn ranks(particles: &[usize], ranks: usize, steps: usize) -> Result<(), Stri
             a.state == b.state
         );
         println!(
-            "          rank 0 sent {:.0} B per DEM step (ghosts {:.0}, reductions {:.0}), {:.0} B \
-             per communication step (windows out and in, gas), {:.0} B in rebuilds ({} builds); \
-             waited {:.1} % of the wall time in collectives; {} chunks, owned {:?} (imbalance \
+            "          the ranks sent {:.0} B per DEM step (ghosts {:.0}, reductions {:.0}), {:.0} B \
+             per communication step (gas and heat rates out), {:.0} B in the first hand-out, {:.0} B \
+             in rebuilds ({} builds); \
+             a rank waited {:.1} % of the wall time in collectives; {} chunks, owned {:?} (imbalance \
              {:.1} %)",
             (t[0] + t[1]) as f64 / dem_steps,
             t[0] as f64 / dem_steps,
             t[1] as f64 / dem_steps,
             t[3] as f64 / comm_steps,
+            t[7],
             t[2],
             end.list.builds,
-            100.0 * t[6] as f64 * 1e-9 / b.seconds,
+            100.0 * t[6] as f64 * 1e-9 / b.seconds / ranks as f64,
             end.list.chunks(),
             owned,
             100.0 * imbalance

@@ -32,8 +32,12 @@ pub struct Traffic {
     pub reductions: AtomicU64,
     /// The windows handed out and collected at neighbour-list rebuilds.
     pub rebuilds: AtomicU64,
-    /// The windows handed out and collected once per communication step, with the gas fields.
+    /// Every communication step: the gas fields and porosity out, the heat rates out, the
+    /// changed particle state in, the coupling fields' sums in.
     pub macro_steps: AtomicU64,
+    /// Whole windows handed out at a communication step whose state the ranks did not hold
+    /// (the first, and after a master went back to an earlier state).
+    pub handouts: AtomicU64,
     /// DEM steps taken while counting.
     pub dem_steps: AtomicU64,
     /// Communication steps taken while counting.
@@ -47,8 +51,9 @@ impl Traffic {
         what.fetch_add(bytes as u64, Ordering::Relaxed);
     }
 
-    /// (ghosts, reductions, rebuilds, macro steps, DEM steps, communication steps, wait ns).
-    pub fn snapshot(&self) -> [u64; 7] {
+    /// (ghosts, reductions, rebuilds, macro steps, DEM steps, communication steps, wait ns,
+    /// hand-outs).
+    pub fn snapshot(&self) -> [u64; 8] {
         [
             &self.ghosts,
             &self.reductions,
@@ -57,6 +62,7 @@ impl Traffic {
             &self.dem_steps,
             &self.comm_steps,
             &self.wait_ns,
+            &self.handouts,
         ]
         .map(|a| a.load(Ordering::Relaxed))
     }

@@ -66,6 +66,8 @@ pub struct Session {
     traffic: Arc<Traffic>,
     window: Option<DemSolver>,
     tag: u64,
+    /// The porosity the ranks mapped at the end of the last step, with its state's tag.
+    porosity: Option<(u64, Vec<f64>)>,
 }
 
 impl Session {
@@ -77,6 +79,7 @@ impl Session {
             traffic,
             window: None,
             tag: 0,
+            porosity: None,
         }
     }
 
@@ -103,11 +106,16 @@ impl Session {
     ) -> Result<(), DemError> {
         // Refused before anything is sent, as the threaded advance refuses it.
         let nsub = dem.substeps(h)?;
+        let full = self.window.is_none() || dem.sync_tag() != Some(self.tag);
         let porosity = match gas {
             Some(g) => {
-                // What the threaded step's heat_particles does first, here on the whole state.
+                // What the threaded step's heat_particles does first, here on the whole state
+                // (the ranks' fields of the last step, if that is where it comes from).
                 dem.ensure_heat_rates(g, h);
-                dem.porosity()
+                match self.porosity.take() {
+                    Some((tag, p)) if !full && tag == self.tag => p,
+                    _ => dem.porosity(),
+                }
             }
             None => Vec::new(),
         };
@@ -118,7 +126,6 @@ impl Session {
                 .map_or("constant", |(_, n)| n)
                 .to_string()
         };
-        let full = self.window.is_none() || dem.sync_tag() != Some(self.tag);
         let cmd = Command::Advance {
             h,
             gas: gas.map(|g| (g.clone(), law(g), g.t_ref)),
@@ -142,22 +149,26 @@ impl Session {
                 w
             }
             _ => {
-                let ctx = Box::new(WindowCtx {
-                    comm: self.comm.clone(),
-                    traffic: self.traffic.clone(),
-                    parts: Vec::new(),
+                let ctx = WindowCtx::new(
+                    self.comm.clone(),
+                    self.traffic.clone(),
                     porosity,
-                    chunk_walls: Vec::new(),
-                    mirror: Some(Box::new(whole)),
-                });
-                DemSolver::hand_out(ctx, settings, Which::MacroStep)
+                    Some(Box::new(whole)),
+                );
+                DemSolver::hand_out(ctx, settings, Which::HandOut)
             }
         };
         let r = w.advance_polled(h, gas, stop);
+        let mapped = matches!((&r, gas), (Ok(()), Some(_)));
+        if let (true, Some(g)) = (mapped, gas) {
+            w.window_coupling(g, h);
+        }
         w.collect(Which::MacroStep);
         let ctx = w.window.as_mut().expect("a window");
         *dem = *ctx.mirror.take().expect("rank 0 keeps the whole state");
         self.tag = NEXT_TAG.fetch_add(1, Ordering::Relaxed);
+        // The porosity at the positions now, for the next step's gas at the particles.
+        self.porosity = mapped.then(|| (self.tag, ctx.porosity.clone()));
         dem.set_sync_tag(self.tag);
         self.window = Some(w);
         t.comm_steps.fetch_add(1, Ordering::Relaxed);
@@ -217,7 +228,12 @@ pub fn advance(
 
 /// On every rank but 0: step the windows rank 0 hands out until it ends the run.
 pub fn serve(comm: Arc<dyn Comm>) -> Result<(), String> {
-    let traffic = Arc::new(Traffic::default());
+    serve_counted(comm, Arc::new(Traffic::default()))
+}
+
+/// [`serve`], counting what this rank sends into `traffic` (ranks that are threads of one
+/// process may share one).
+pub fn serve_counted(comm: Arc<dyn Comm>, traffic: Arc<Traffic>) -> Result<(), String> {
     let mut kept: Option<DemSolver> = None;
     loop {
         let b = comm.broadcast(0, Vec::new());
@@ -249,21 +265,17 @@ pub fn serve(comm: Arc<dyn Comm>) -> Result<(), String> {
                 return Err("rank 0 kept windows this rank does not hold".into());
             }
             _ => {
-                let ctx = Box::new(WindowCtx {
-                    comm: comm.clone(),
-                    traffic: traffic.clone(),
-                    parts: Vec::new(),
-                    porosity,
-                    chunk_walls: Vec::new(),
-                    mirror: None,
-                });
+                let ctx = WindowCtx::new(comm.clone(), traffic.clone(), porosity, None);
                 let like = (skips, ContactPath::Auto, ForceIsa::Auto);
-                DemSolver::hand_out(ctx, like, Which::MacroStep)
+                DemSolver::hand_out(ctx, like, Which::HandOut)
             }
         };
         w.skips = skips;
         // Errors are found by every rank alike; rank 0 reports them.
-        let _ = w.advance_polled(h, gas.as_ref(), &|| None);
+        let r = w.advance_polled(h, gas.as_ref(), &|| None);
+        if let (Ok(()), Some(g)) = (&r, &gas) {
+            w.window_coupling(g, h);
+        }
         w.collect(Which::MacroStep);
         kept = Some(w);
     }

@@ -148,8 +148,57 @@ impl DemSolver {
     /// The coupling fields for the gas from the current state and gas fields, for a macro step
     /// `dt_macro`; also fixes the particle heat rates used by the next [`DemSolver::advance`].
     pub fn coupling_fields(&mut self, gas: &GasFields, dt_macro: f64) -> DemFields {
+        // A decomposed run's ranks mapped them with the step (the same bits).
+        if let Some(f) = self.take_precomputed(gas, dt_macro) {
+            return f;
+        }
         self.refresh_stencils();
         hotbed_stages::time(Stage::CouplingFields, || self.map_coupling(gas, dt_macro))
+    }
+
+    /// Per particle (B_a = beta V/(1-eps) \[kg/s\], H_a = h_eff A \[W/K\]) from the gas
+    /// interpolated with the current stencils (which must be current).
+    fn coupling_rates(&self, gas: &GasFields, dt_macro: f64) -> Vec<(f64, f64)> {
+        let cells = rate_cells(gas, &self.stencils.porosity);
+        let mut bh = vec![(0.0, 0.0); self.particles.len()];
+        let blocks = &self.stencils.blocks;
+        bh.par_chunks_mut(BLOCK).enumerate().for_each(|(b, out)| {
+            let blk = &blocks[b];
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = self.particle_rates(gas, dt_macro, b * BLOCK + k, blk.gather(k, &cells));
+            }
+        });
+        bh
+    }
+
+    /// (B_a, H_a) of particle `i` with the gas `r` = (u, rho, porosity, T) interpolated to it.
+    #[inline]
+    pub(super) fn particle_rates(
+        &self,
+        gas: &GasFields,
+        dt_macro: f64,
+        i: usize,
+        r: [f64; 6],
+    ) -> (f64, f64) {
+        let p = &self.particles;
+        let props = gas.gas_properties();
+        let (drag, cp, cp_p) = (self.params.drag, gas.cp, self.params.cp);
+        let d = p.diameter[i];
+        let eps = r[4].clamp(EPS_MIN_CLOSURE, 1.0);
+        // mu, k_f and Pr at the gas temperature interpolated to the particle.
+        let (mu, k_f, pr3) = if props.is_constant() {
+            (gas.mu, gas.k_f, (gas.mu * gas.cp / gas.k_f).cbrt())
+        } else {
+            let (mu, k_f) = (props.viscosity(r[5]), props.conductivity(r[5]));
+            (mu, k_f, (mu * cp / k_f).cbrt())
+        };
+        let frozen = drag.freeze(eps, r[3], mu, d);
+        let slip = norm(sub([r[0], r[1], r[2]], p.v[i]));
+        let beta = p.volume(i) * drag.frozen_beta_per_solid(&frozen, slip);
+        let re = eps * r[3] * slip * d / mu;
+        let h = gunn_nusselt_pr3(eps, re, pr3) * k_f / d;
+        let m_cp = p.mass[i] * cp_p;
+        (beta, effective_rate(h * PI * d * d, m_cp, dt_macro))
     }
 
     /// [`DemSolver::coupling_fields`] with the stencils current. The gas velocity, density and
@@ -159,53 +208,9 @@ impl DemSolver {
     /// fields (the next step interpolates its own gas).
     fn map_coupling(&mut self, gas: &GasFields, dt_macro: f64) -> DemFields {
         debug_assert!(self.stencils_current());
-        let g = self.kernel.grid;
-        let vc = g.cell_volume();
+        let vc = self.kernel.grid.cell_volume();
         let p = &self.particles;
-        let n = p.len();
-        let props = gas.gas_properties();
-        let pr3_ref = (gas.mu * gas.cp / gas.k_f).cbrt();
-        let (drag, cp, cp_p) = (self.params.drag, gas.cp, self.params.cp);
-        let porosity = &self.stencils.porosity;
-        // One record per cell (u, rho, porosity, T): see interpolate_now.
-        let cells: Vec<[f64; 6]> = (0..g.cells())
-            .map(|c| {
-                [
-                    gas.u[0][c],
-                    gas.u[1][c],
-                    gas.u[2][c],
-                    gas.rho[c],
-                    porosity[c],
-                    gas.t[c],
-                ]
-            })
-            .collect();
-        // Per particle: B_a = beta V/(1-eps) and H_a = h_eff A.
-        let mut bh = vec![(0.0, 0.0); n];
-        let blocks = &self.stencils.blocks;
-        bh.par_chunks_mut(BLOCK).enumerate().for_each(|(b, out)| {
-            let blk = &blocks[b];
-            for (k, o) in out.iter_mut().enumerate() {
-                let i = b * BLOCK + k;
-                let r = blk.gather(k, &cells);
-                let d = p.diameter[i];
-                let eps = r[4].clamp(EPS_MIN_CLOSURE, 1.0);
-                // mu, k_f and Pr at the gas temperature interpolated to the particle.
-                let (mu, k_f, pr3) = if props.is_constant() {
-                    (gas.mu, gas.k_f, pr3_ref)
-                } else {
-                    let (mu, k_f) = (props.viscosity(r[5]), props.conductivity(r[5]));
-                    (mu, k_f, (mu * cp / k_f).cbrt())
-                };
-                let frozen = drag.freeze(eps, r[3], mu, d);
-                let slip = norm(sub([r[0], r[1], r[2]], p.v[i]));
-                let beta = p.volume(i) * drag.frozen_beta_per_solid(&frozen, slip);
-                let re = eps * r[3] * slip * d / mu;
-                let h = gunn_nusselt_pr3(eps, re, pr3) * k_f / d;
-                let m_cp = p.mass[i] * cp_p;
-                *o = (beta, effective_rate(h * PI * d * d, m_cp, dt_macro));
-            }
-        });
+        let bh = self.coupling_rates(gas, dt_macro);
         let [beta, a0, a1, a2, hc, hs] = self.map_to_cells(|i| {
             let (b, h) = (bh[i].0 / vc, bh[i].1 / vc);
             let v = p.v[i];
@@ -223,4 +228,20 @@ impl DemSolver {
         self.heat_rate_valid = true;
         out
     }
+}
+
+/// One record per cell (u, rho, porosity, T) for the heat and drag rates: see interpolate_now.
+pub(super) fn rate_cells(gas: &GasFields, porosity: &[f64]) -> Vec<[f64; 6]> {
+    (0..porosity.len())
+        .map(|c| {
+            [
+                gas.u[0][c],
+                gas.u[1][c],
+                gas.u[2][c],
+                gas.rho[c],
+                porosity[c],
+                gas.t[c],
+            ]
+        })
+        .collect()
 }

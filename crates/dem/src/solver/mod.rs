@@ -107,6 +107,9 @@ pub struct DemSolver {
     /// windows still hold it while the tags agree; a copy keeps the tag of its moment).
     #[serde(skip)]
     sync: SyncTag,
+    /// The coupling fields a decomposed run's ranks mapped with the last step.
+    #[serde(skip)]
+    precomputed: window::PrecomputedSlot,
 }
 
 /// A tag that takes no part in comparisons of states.
@@ -195,6 +198,7 @@ impl DemSolver {
             skips: Skips::default(),
             window: None,
             sync: SyncTag::default(),
+            precomputed: Default::default(),
         };
         s.rebuild();
         Ok(s)
@@ -228,6 +232,7 @@ impl DemSolver {
     }
 
     fn rebuild_now(&mut self) {
+        self.precomputed = Default::default();
         let g = self.search_box();
         let perm = self.list.rebuild(&mut self.particles, &g);
         self.moved = None;
@@ -296,6 +301,7 @@ impl DemSolver {
         stop: &dyn Fn() -> Option<String>,
     ) -> Result<(), DemError> {
         let nsub = self.substeps(h)?;
+        self.precomputed = Default::default();
         let t0 = self.time;
         match gas {
             Some(gas) => self.heat_particles(gas, h),

@@ -37,7 +37,7 @@ pub(super) struct StencilBlock {
 
 impl StencilBlock {
     /// The stencils of the particles at `xb` (`dx` = [`hotbed_model::grid::Grid::dx`]), in place.
-    fn fill(&mut self, k: &Kernel, dx: [f64; 3], xb: &[V3]) {
+    pub(super) fn fill(&mut self, k: &Kernel, dx: [f64; 3], xb: &[V3]) {
         self.start.clear();
         self.cell.clear();
         self.w.clear();
@@ -65,9 +65,14 @@ impl StencilBlock {
         r
     }
 
+    /// Number of particles.
+    pub(super) fn len(&self) -> usize {
+        self.start.len().saturating_sub(1)
+    }
+
     /// Particle k's cells and weights.
     #[inline]
-    fn of(&self, k: usize) -> (&[u32], &[f64]) {
+    pub(super) fn of(&self, k: usize) -> (&[u32], &[f64]) {
         let (a, b) = (self.start[k] as usize, self.start[k + 1] as usize);
         (&self.cell[a..b], &self.w[a..b])
     }
@@ -125,6 +130,58 @@ impl DemSolver {
     /// each summing its particles into its own span of cells (the particles are sorted in
     /// space, so a span is a few layers); the spans are then added in block order, so the sums
     /// are the same for any number of threads.
+    /// The stencils of the global blocks `blocks` (of [`BLOCK`] particles from global index 0;
+    /// this solver's particle k is global particle `offset + k`, `n` particles in all): a
+    /// window of a decomposed run maps the blocks it owns as the whole state's map does.
+    pub(super) fn global_blocks(
+        &self,
+        blocks: std::ops::Range<usize>,
+        offset: usize,
+        n: usize,
+    ) -> Vec<StencilBlock> {
+        let dx = self.kernel.grid.dx();
+        blocks
+            .into_par_iter()
+            .map(|b| {
+                let (a, e) = (b * BLOCK - offset, ((b + 1) * BLOCK).min(n) - offset);
+                let mut blk = StencilBlock::default();
+                blk.fill(&self.kernel, dx, &self.particles.x[a..e]);
+                blk
+            })
+            .collect()
+    }
+
+    /// [`DemSolver::map_to_cells`]'s spans (first cell, sums) of the global blocks `b0..` with
+    /// the stencils `blks` ([`DemSolver::global_blocks`]), flat (K sums per cell).
+    pub(super) fn spans_of<const K: usize>(
+        blks: &[StencilBlock],
+        [b0, offset]: [usize; 2],
+        v: impl Fn(usize) -> [f64; K] + Sync,
+    ) -> Vec<(usize, Vec<f64>)> {
+        blks.par_iter()
+            .enumerate()
+            .map(|(k, blk)| {
+                let a = (b0 + k) * BLOCK - offset;
+                let (lo, hi) = (blk.lo as usize, blk.hi as usize);
+                if lo > hi {
+                    return (0, Vec::new());
+                }
+                let mut acc = vec![[0.0; K]; hi - lo + 1];
+                for k in 0..blk.start.len() - 1 {
+                    let vi = v(a + k);
+                    let (cs, ws) = blk.of(k);
+                    for (&c, &w) in cs.iter().zip(ws) {
+                        let s = &mut acc[c as usize - lo];
+                        for q in 0..K {
+                            s[q] += w * vi[q];
+                        }
+                    }
+                }
+                (lo, acc.into_iter().flatten().collect())
+            })
+            .collect()
+    }
+
     pub(super) fn map_to_cells<const K: usize>(
         &self,
         v: impl Fn(usize) -> [f64; K] + Sync,

@@ -5,10 +5,13 @@
 use super::DemSolver;
 use crate::batch::ContactPath;
 use crate::cluster::{sent, Comm, Traffic};
+use crate::coupling::{DemFields, GasFields};
 use crate::isa::ForceIsa;
+use crate::neighbour::BLOCK;
 use crate::neighbour::{Checked, NeighbourList, WALL_KEY0};
 use crate::vec3::{add, V3};
 use hotbed_model::scene::Skips;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::sync::Arc;
@@ -67,6 +70,12 @@ pub(crate) struct WindowCtx {
     pub(crate) chunk_walls: Vec<[V3; 6]>,
     /// Rank 0: the whole state between collections (for the rebuilds).
     pub(crate) mirror: Option<Box<DemSolver>>,
+    /// The own particles' heat rates of the last [`DemSolver::window_coupling`] (for the
+    /// collection).
+    pub(crate) new_rates: Vec<f64>,
+    /// Rank 0: the coupling fields of the last [`DemSolver::window_coupling`] (step, gas,
+    /// fields).
+    pub(crate) fields: Option<(f64, GasFields, DemFields)>,
 }
 
 impl Clone for WindowCtx {
@@ -78,6 +87,8 @@ impl Clone for WindowCtx {
             porosity: self.porosity.clone(),
             chunk_walls: self.chunk_walls.clone(),
             mirror: None,
+            new_rates: Vec::new(),
+            fields: None,
         }
     }
 }
@@ -89,6 +100,25 @@ impl std::fmt::Debug for WindowCtx {
 }
 
 impl WindowCtx {
+    /// A window's place on `comm` (its parts come with the windows handed out).
+    pub(crate) fn new(
+        comm: Arc<dyn Comm>,
+        traffic: Arc<Traffic>,
+        porosity: Vec<f64>,
+        mirror: Option<Box<DemSolver>>,
+    ) -> Box<WindowCtx> {
+        Box::new(WindowCtx {
+            comm,
+            traffic,
+            parts: Vec::new(),
+            porosity,
+            chunk_walls: Vec::new(),
+            mirror,
+            new_rates: Vec::new(),
+            fields: None,
+        })
+    }
+
     pub(crate) fn me(&self) -> usize {
         self.comm.rank()
     }
@@ -183,6 +213,8 @@ struct Collected {
     touch: Vec<u8>,
     gas: super::GasAtParticles,
     chunk_walls: Vec<[V3; 6]>,
+    /// Heat rates of the coupling fields mapped at the end of the step (empty: none).
+    rates: Vec<f64>,
 }
 
 /// What rank 0 keeps of rank 0's window scalars when it collects (the others' are equal).
@@ -267,6 +299,7 @@ impl DemSolver {
             skips: self.skips,
             window: None,
             sync: Default::default(),
+            precomputed: Default::default(),
         }
     }
 
@@ -291,6 +324,11 @@ impl DemSolver {
                 .as_ref()
                 .map(|w| w.chunk_walls.clone())
                 .unwrap_or_default(),
+            rates: self
+                .window
+                .as_ref()
+                .map(|w| w.new_rates.clone())
+                .unwrap_or_default(),
         }
     }
 
@@ -308,8 +346,9 @@ impl DemSolver {
 
     /// Put the ranks' collected windows (rank order) back into this whole state, which
     /// holds everything else as the windows were handed out from it.
-    fn put_back(&mut self, parts: Vec<Collected>, s: Scalars) {
+    fn put_back(&mut self, parts: Vec<Collected>, s: Scalars) -> Vec<f64> {
         let n = self.len();
+        let mut rates = Vec::new();
         let mut wall = [[0.0; 3]; 6];
         let with_gas = parts.iter().any(|c| !c.gas.u.is_empty());
         let mut gas = super::GasAtParticles::default();
@@ -329,6 +368,7 @@ impl DemSolver {
             if with_gas {
                 gas.append(c.gas);
             }
+            rates.extend(c.rates);
             // The threaded pass adds the chunks' wall forces in chunk order from zero.
             for cw in &c.chunk_walls {
                 for (w, f) in wall.iter_mut().zip(cw) {
@@ -346,6 +386,7 @@ impl DemSolver {
         self.moved = s.moved;
         self.drifted = s.drifted;
         self.max_overlap_ratio = s.max_overlap_ratio;
+        rates
     }
 
     pub(crate) fn window_part(&self) -> &Part {
@@ -377,6 +418,9 @@ impl DemSolver {
         let mut to = vec![Vec::new(); ctx.parts.len()];
         to[0] = c;
         let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        let ctx = self.window.as_mut().expect("a window");
+        ctx.new_rates.clear();
+        let fields = ctx.fields.take();
         if ctx.me() == 0 {
             let parts = got
                 .iter()
@@ -385,7 +429,15 @@ impl DemSolver {
             let s = self.scalars();
             let ctx = self.window.as_mut().expect("a window");
             let mirror = ctx.mirror.as_mut().expect("rank 0 holds the mirror");
-            mirror.put_back(parts, s);
+            let heat_rate = mirror.put_back(parts, s);
+            if let Some((h, gas, fields)) = fields {
+                mirror.precomputed = PrecomputedSlot(Some(Box::new(Precomputed {
+                    h,
+                    gas,
+                    fields,
+                    heat_rate,
+                })));
+            }
         }
     }
 
@@ -575,6 +627,7 @@ pub(crate) struct PassOut {
 pub(crate) enum Which {
     Rebuild,
     MacroStep,
+    HandOut,
 }
 
 impl Which {
@@ -582,6 +635,7 @@ impl Which {
         match self {
             Which::Rebuild => &t.rebuilds,
             Which::MacroStep => &t.macro_steps,
+            Which::HandOut => &t.handouts,
         }
     }
 }
@@ -590,5 +644,153 @@ impl PartialEq for WindowCtx {
     /// A window's place takes no part in comparisons of states.
     fn eq(&self, _: &WindowCtx) -> bool {
         true
+    }
+}
+
+/// The coupling fields the ranks mapped at the end of a communication step, for the
+/// [`DemSolver::coupling_fields`] call that follows it on rank 0 (with the same gas and step).
+#[derive(Clone, Debug)]
+pub(crate) struct Precomputed {
+    h: f64,
+    gas: GasFields,
+    fields: DemFields,
+    heat_rate: Vec<f64>,
+}
+
+/// A cache that takes no part in comparisons of states.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct PrecomputedSlot(pub(crate) Option<Box<Precomputed>>);
+
+impl PartialEq for PrecomputedSlot {
+    fn eq(&self, _: &PrecomputedSlot) -> bool {
+        true
+    }
+}
+
+impl DemSolver {
+    /// The fields mapped by the ranks for this gas and step, with their heat rates (once).
+    pub(super) fn take_precomputed(&mut self, gas: &GasFields, h: f64) -> Option<DemFields> {
+        let pc = self.precomputed.0.take()?;
+        if pc.h != h || pc.gas != *gas || pc.heat_rate.len() != self.len() {
+            return None;
+        }
+        self.heat_rate = pc.heat_rate;
+        self.heat_rate_valid = true;
+        Some(pc.fields)
+    }
+
+    /// The owned global blocks' first index and stencils (see [`DemSolver::global_blocks`]).
+    fn owned_blocks(&self) -> (usize, Vec<super::stencils::StencilBlock>) {
+        let ctx = self.window.as_ref().expect("a window");
+        let part = ctx.part();
+        let n = ctx.parts.last().map_or(0, |p| p.own.end);
+        let blocks = part.own.start.div_ceil(BLOCK)..part.own.end.div_ceil(BLOCK);
+        let b0 = blocks.start;
+        (b0, self.global_blocks(blocks, part.lo, n))
+    }
+
+    /// The windows' sums over their own blocks of `v` (a value per local particle), folded on
+    /// rank 0 in block order as the threaded map does (None on the other ranks).
+    fn window_map<const K: usize>(
+        &self,
+        (b0, blks): &(usize, Vec<super::stencils::StencilBlock>),
+        v: impl Fn(usize) -> [f64; K] + Sync,
+    ) -> Option<[Vec<f64>; K]> {
+        let ctx = self.window.as_ref().expect("a window");
+        let spans = DemSolver::spans_of(blks, [*b0, ctx.part().lo], v);
+        let mut to = vec![Vec::new(); ctx.parts.len()];
+        to[0] = bincode::serialize(&spans).expect("plain data serializes");
+        let got = ctx.all_to_all(&ctx.traffic.macro_steps, to);
+        if ctx.me() != 0 {
+            return None;
+        }
+        let cells = self.kernel.grid.cells();
+        let mut out: [Vec<f64>; K] = std::array::from_fn(|_| vec![0.0; cells]);
+        for b in &got {
+            let spans: Vec<(usize, Vec<f64>)> =
+                bincode::deserialize(b).expect("a rank's spans decode");
+            for (lo, acc) in &spans {
+                for (j, s) in acc.chunks_exact(K).enumerate() {
+                    for k in 0..K {
+                        out[k][lo + j] += s[k];
+                    }
+                }
+            }
+        }
+        Some(out)
+    }
+
+    /// The coupling fields at the end of a communication step `h`, mapped by the ranks
+    /// (collective): the porosity from every window's blocks (sent back to all), the drag and
+    /// heat rates of each window's particles, their fields. Rank 0 keeps the fields for its
+    /// [`DemSolver::coupling_fields`]; every rank keeps its own particles' heat rates for the
+    /// collection.
+    pub(crate) fn window_coupling(&mut self, gas: &GasFields, h: f64) {
+        hotbed_stages::time(hotbed_stages::Stage::CouplingFields, || {
+            let vc = self.kernel.grid.cell_volume();
+            let blocks = self.owned_blocks();
+            let p = &self.particles;
+            let solid = self.window_map(&blocks, |i| [p.volume(i)]);
+            let porosity = solid.map(|[s]| s.iter().map(|s| 1.0 - s / vc).collect::<Vec<_>>());
+            let ctx = self.window.as_ref().expect("a window");
+            let b = ctx.broadcast(
+                &ctx.traffic.macro_steps,
+                bincode::serialize(&porosity.unwrap_or_default()).expect("serializes"),
+            );
+            let porosity: Vec<f64> = bincode::deserialize(&b).expect("the porosity decodes");
+            // The rates of the particles of the owned blocks (local a0..).
+            let cells = super::coupling_map::rate_cells(gas, &porosity);
+            let (b0, blks) = &blocks;
+            let a0 = b0 * BLOCK - ctx.part().lo;
+            let rates: Vec<Vec<(f64, f64)>> = blks
+                .par_iter()
+                .enumerate()
+                .map(|(k, blk)| {
+                    let a = a0 + k * BLOCK;
+                    (0..blk.len())
+                        .map(|q| self.particle_rates(gas, h, a + q, blk.gather(q, &cells)))
+                        .collect()
+                })
+                .collect();
+            let bh: Vec<(f64, f64)> = rates.into_iter().flatten().collect();
+            let p = &self.particles;
+            let fields = self.window_map(&blocks, |i| {
+                let (b, h) = (bh[i - a0].0 / vc, bh[i - a0].1 / vc);
+                let v = p.v[i];
+                [b, b * v[0], b * v[1], b * v[2], h, h * p.temperature[i]]
+            });
+            // The own particles before the first own block (in the block of the rank before)
+            // with stencils of their own: the same per particle.
+            let own = self.local().owned;
+            let head = own.start..a0.clamp(own.start, own.end);
+            let mut blk = super::stencils::StencilBlock::default();
+            blk.fill(&self.kernel, self.kernel.grid.dx(), &p.x[head.clone()]);
+            let mut new_rates: Vec<f64> = head
+                .clone()
+                .map(|i| {
+                    let r = blk.gather(i - head.start, &cells);
+                    self.particle_rates(gas, h, i, r).1
+                })
+                .collect();
+            if own.end > head.end {
+                new_rates.extend(bh[head.end - a0..own.end - a0].iter().map(|r| r.1));
+            }
+            let ctx = self.window.as_mut().expect("a window");
+            ctx.porosity = porosity.clone();
+            ctx.new_rates = new_rates;
+            ctx.fields = fields.map(|[beta, a0, a1, a2, hc, hs]| {
+                (
+                    h,
+                    gas.clone(),
+                    DemFields {
+                        porosity,
+                        beta,
+                        alpha: [a0, a1, a2],
+                        heat_source: hs,
+                        heat_coeff: hc,
+                    },
+                )
+            });
+        });
     }
 }
