@@ -30,17 +30,31 @@ fn gas(cells: usize) -> GasFields {
     )
 }
 
-/// (state bytes, coupling fields) after every macro step, stepped on the threads of this process.
-fn threaded(integrator: Integrator, with_gas: bool) -> Vec<(Vec<u8>, Option<DemFields>)> {
+/// What a step gives: the state's bytes (every third step), the coupling fields, the kinetic
+/// energy, mean temperature and enthalpy.
+type Step = (Option<Vec<u8>>, Option<DemFields>, [f64; 3]);
+
+/// Whether the state is compared after macro step k (else it stays on the ranks).
+fn compared(k: usize) -> bool {
+    k % 3 == 2 || k + 1 == STEPS
+}
+
+/// Every macro step's [`Step`], stepped on the threads of this process.
+fn threaded(integrator: Integrator, with_gas: bool) -> Vec<Step> {
     let mut s = solver(integrator);
     let h = SUB as f64 * s.params.dt;
     let g = gas(s.kernel.grid.cells());
     (0..STEPS)
-        .map(|_| {
+        .map(|k| {
             let gas = with_gas.then_some(&g);
             s.advance(h, gas).unwrap();
             let f = gas.map(|g| s.coupling_fields(g, h));
-            (bincode::serialize(&s).unwrap(), f)
+            let sums = [s.kinetic_energy(), s.mean_temperature(), s.enthalpy()];
+            (
+                compared(k).then(|| bincode::serialize(&s).unwrap()),
+                f,
+                sums,
+            )
         })
         .collect()
 }
@@ -50,7 +64,7 @@ fn decomposed(
     ranks: usize,
     integrator: Integrator,
     with_gas: bool,
-) -> (Vec<(Vec<u8>, Option<DemFields>)>, [u64; 8], Vec<usize>) {
+) -> (Vec<Step>, [u64; 9], Vec<usize>) {
     let mut comms = ThreadComm::group(ranks).into_iter();
     let root: Arc<dyn Comm> = Arc::new(comms.next().unwrap());
     let workers: Vec<_> = comms
@@ -63,12 +77,19 @@ fn decomposed(
     let g = gas(s.kernel.grid.cells());
     let mut chunks = Vec::new();
     let out = (0..STEPS)
-        .map(|_| {
+        .map(|k| {
             let gas = with_gas.then_some(&g);
             session.advance(&mut s, h, gas, &|| None).unwrap();
             chunks.push(s.list.chunks());
             let f = gas.map(|g| s.coupling_fields(g, h));
-            (bincode::serialize(&s).unwrap(), f)
+            // From the ranks while the state is behind them.
+            let [ke, t, e] = session.sums(&s).expect("behind the ranks");
+            let sums = [ke, t / s.len() as f64, e];
+            let bytes = compared(k).then(|| {
+                session.refresh(&mut s);
+                bincode::serialize(&s).unwrap()
+            });
+            (bytes, f, sums)
         })
         .collect();
     session.quit();
@@ -88,11 +109,18 @@ fn check(integrator: Integrator, with_gas: bool) {
                 "{integrator:?}, gas {with_gas}, {ranks} ranks: the state differs after macro step {k}"
             );
             assert!(
+                a.2.map(f64::to_bits) == b.2.map(f64::to_bits),
+                "{integrator:?}, gas {with_gas}, {ranks} ranks: kinetic energy, mean temperature \
+                 or enthalpy differ after step {k}: {:?} vs {:?}",
+                a.2,
+                b.2
+            );
+            assert!(
                 a.1 == b.1,
                 "{integrator:?}, gas {with_gas}, {ranks} ranks: the coupling fields differ after step {k}"
             );
         }
-        let s: DemSolver = bincode::deserialize(&got.last().unwrap().0).unwrap();
+        let s: DemSolver = bincode::deserialize(got.last().unwrap().0.as_ref().unwrap()).unwrap();
         eprintln!(
             "{integrator:?} gas {with_gas} {ranks} ranks: {} builds, chunks {:?}..{:?}, bytes sent by rank 0 \
              [ghosts, reductions, rebuilds, macro steps] = {:?}",
@@ -105,7 +133,7 @@ fn check(integrator: Integrator, with_gas: bool) {
             assert!(traffic[0] > 0, "no ghosts were sent");
         }
     }
-    let s: DemSolver = bincode::deserialize(&reference.last().unwrap().0).unwrap();
+    let s: DemSolver = bincode::deserialize(reference.last().unwrap().0.as_ref().unwrap()).unwrap();
     // The lattice must be lively: rebuilds re-cut the windows, and several chunks exist.
     assert!(s.list.builds > 3, "only {} list builds", s.list.builds);
     assert!(s.list.chunks() >= 4, "only {} chunks", s.list.chunks());
@@ -144,7 +172,7 @@ fn going_back_to_an_earlier_state_hands_the_windows_out_again() {
             }
             Session::new(root, Arc::new(Traffic::default()))
         });
-        let mut step = |s: &mut DemSolver| {
+        let step = |session: &mut Option<Session>, s: &mut DemSolver| {
             match session.as_mut() {
                 Some(x) => x.advance(s, h, Some(&g), &|| None).unwrap(),
                 None => s.advance(h, Some(&g)).unwrap(),
@@ -153,11 +181,18 @@ fn going_back_to_an_earlier_state_hands_the_windows_out_again() {
         };
         let mut out = Vec::new();
         for k in 0..12 {
+            // A copy is of the whole state: brought up to the ranks first (the unit does).
+            if let Some(x) = session.as_mut() {
+                x.refresh(&mut s);
+            }
             let before = s.clone();
-            step(&mut s);
+            step(&mut session, &mut s);
             if k % 3 == 1 {
                 s = before;
-                step(&mut s);
+                step(&mut session, &mut s);
+            }
+            if let Some(x) = session.as_mut() {
+                x.refresh(&mut s);
             }
             if k % 4 == 2 {
                 s = bincode::deserialize(&bincode::serialize(&s).unwrap()).unwrap();

@@ -38,7 +38,7 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
 struct Side {
     seconds: f64,
     state: Vec<u8>,
-    traffic: [u64; 8],
+    traffic: [u64; 9],
 }
 
 /// `steps` communication steps (10 DEM steps each) on `threads` threads.
@@ -58,7 +58,7 @@ fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, Strin
     Ok(Side {
         seconds,
         state: bincode::serialize(&s).map_err(|e| e.to_string())?,
-        traffic: [0; 8],
+        traffic: [0; 9],
     })
 }
 
@@ -91,6 +91,8 @@ fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, Strin
         Ok(())
     });
     let seconds = t.elapsed().as_secs_f64();
+    // The particles come back from the ranks for the comparison (not timed).
+    session.refresh(&mut s);
     session.quit();
     for w in workers {
         w.join().map_err(|_| "a rank panicked")??;

@@ -398,8 +398,16 @@ impl DemUnit {
         })
     }
 
-    /// The solver (particles, lists) for inspection.
+    /// The solver (particles, lists) for inspection. In a decomposed run
+    /// ([`crate::cluster`]) its particles may be behind the ranks': see
+    /// [`DemUnit::solver_now`].
     pub fn solver(&self) -> &DemSolver {
+        &self.core.solver
+    }
+
+    /// The solver brought up to the ranks of a decomposed run first.
+    pub fn solver_now(&mut self) -> &DemSolver {
+        crate::cluster::refresh(&mut self.core.solver);
         &self.core.solver
     }
 
@@ -434,6 +442,7 @@ impl DemUnit {
             )?;
             std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
             let f = dir.join(format!("dem_{:05}.vtk", c.vtk_count));
+            crate::cluster::refresh(&mut c.solver);
             write_vtk(&f, &c.solver.particles, c.time)?;
             c.vtk_count += 1;
             while c.next_vtk <= c.time + 1e-12 {
@@ -517,10 +526,12 @@ impl Unit for DemUnit {
 
     fn get_real(&self, var: usize, start: usize, out: &mut [f64]) -> UnitResult {
         let c = &self.core;
+        // From the ranks of a decomposed run while the particles are on them (the same bits).
+        let sums = || crate::cluster::scalars(&c.solver);
         let scalar = match Var::of(var) {
-            Some(Var::Scalar(Scalar::KineticEnergy)) => Some(c.solver.kinetic_energy()),
-            Some(Var::Scalar(Scalar::MeanParticleTemperature)) => Some(c.solver.mean_temperature()),
-            Some(Var::Scalar(Scalar::ParticleEnthalpy)) => Some(c.solver.enthalpy()),
+            Some(Var::Scalar(Scalar::KineticEnergy)) => Some(sums()[0]),
+            Some(Var::Scalar(Scalar::MeanParticleTemperature)) => Some(sums()[1]),
+            Some(Var::Scalar(Scalar::ParticleEnthalpy)) => Some(sums()[2]),
             Some(Var::Scalar(Scalar::MaxOverlapRatio)) => Some(c.solver.max_overlap_ratio),
             Some(Var::VtkInterval) => Some(c.vtk_interval),
             Some(Var::Param(p)) => Some(c.params[p as usize]),
@@ -645,10 +656,16 @@ impl Unit for DemUnit {
             .map_err(|e| e.to_string())?;
         // The rollback copy, unless the master promised never to go back (then an error leaves
         // the particles part-way, which FMI 2.0 allows after fmi2Error).
-        let backup = (!self.no_set_prior)
-            .then(|| hotbed_stages::time(Stage::StateBackup, || self.core.clone()));
+        let backup = (!self.no_set_prior).then(|| {
+            hotbed_stages::time(Stage::StateBackup, || {
+                // A decomposed run's particles are on its ranks: the copy needs them.
+                crate::cluster::refresh(&mut self.core.solver);
+                self.core.clone()
+            })
+        });
         let c = &mut self.core;
         if (h - c.outputs_dt).abs() > 1e-9 * h {
+            crate::cluster::refresh(&mut c.solver);
             // Rates built for outputs_dt used over h: the fraction of the particle-gas
             // temperature difference closed in one step must stay <= 1 (no overshoot).
             let p = &c.solver.particles;
@@ -707,7 +724,12 @@ impl Unit for DemUnit {
     }
 
     fn save_state(&self) -> DemCore {
-        self.core.clone()
+        let mut core = self.core.clone();
+        // A decomposed run's particles come from its ranks (the threaded state's bytes).
+        if let Some(s) = crate::cluster::collected(&self.core.solver) {
+            core.solver = s;
+        }
+        core
     }
 
     fn restore_state(&mut self, state: &DemCore) -> UnitResult {

@@ -38,6 +38,9 @@ pub struct Traffic {
     /// Whole windows handed out at a communication step whose state the ranks did not hold
     /// (the first, and after a master went back to an earlier state).
     pub handouts: AtomicU64,
+    /// The own particles' state sent to rank 0 when it needs the whole state (a checkpoint,
+    /// a rollback copy, a snapshot).
+    pub refreshes: AtomicU64,
     /// DEM steps taken while counting.
     pub dem_steps: AtomicU64,
     /// Communication steps taken while counting.
@@ -52,8 +55,8 @@ impl Traffic {
     }
 
     /// (ghosts, reductions, rebuilds, macro steps, DEM steps, communication steps, wait ns,
-    /// hand-outs).
-    pub fn snapshot(&self) -> [u64; 8] {
+    /// hand-outs, refreshes).
+    pub fn snapshot(&self) -> [u64; 9] {
         [
             &self.ghosts,
             &self.reductions,
@@ -63,6 +66,7 @@ impl Traffic {
             &self.comm_steps,
             &self.wait_ns,
             &self.handouts,
+            &self.refreshes,
         ]
         .map(|a| a.load(Ordering::Relaxed))
     }

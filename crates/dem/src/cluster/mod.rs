@@ -38,20 +38,28 @@ use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
 
-/// What rank 0 tells the others at every communication step.
+/// What rank 0 tells the others.
 #[derive(Serialize, Deserialize)]
 #[allow(clippy::large_enum_variant)] // one a step, serialized at once
 enum Command {
     /// Advance the windows by `h` \[s\] (with the gas, its property law's name and reference
-    /// temperature, and the porosity mapped at the current positions): new windows handed out
-    /// (`full`), or the ones the ranks hold with the heat rates rank 0 mapped since.
+    /// temperature): new windows handed out (`full`, with the porosity at the current
+    /// positions), or the ones the ranks hold (with the porosity if rank 0 has it, else the
+    /// ranks map it), whose last coupling fields' heat rates were taken up (`consumed`) or
+    /// not (then they are mapped now, as the threaded step does).
     Advance {
         h: f64,
         gas: Option<(GasFields, String, f64)>,
-        porosity: Vec<f64>,
+        porosity: Option<Vec<f64>>,
         skips: Skips,
         full: bool,
+        consumed: bool,
     },
+    /// Send rank 0 the state of the own particles (heat rates: the last coupling fields' if
+    /// `consumed`).
+    Refresh { consumed: bool },
+    /// Send rank 0 each own particle's kinetic energy, temperature and enthalpy.
+    Sums,
     /// The run is over.
     Quit,
 }
@@ -59,15 +67,99 @@ enum Command {
 /// Tags of collected states, unique in this process.
 static NEXT_TAG: AtomicU64 = AtomicU64::new(1);
 
+/// Every rank's side of one command (rank 0 with its whole state in the window's mirror).
+struct Rank {
+    comm: Arc<dyn Comm>,
+    traffic: Arc<Traffic>,
+    /// The window between communication steps.
+    kept: Option<DemSolver>,
+}
+
+impl Rank {
+    /// Run `cmd` (rank 0 passes its whole state in `mirror` for an advance or a refresh and
+    /// gets it back). Errors of the step are found by every rank alike.
+    fn run(
+        &mut self,
+        cmd: Command,
+        mirror: Option<DemSolver>,
+        stop: &dyn Fn() -> Option<String>,
+    ) -> Result<(Option<DemSolver>, Result<(), DemError>, Option<[f64; 3]>), String> {
+        match cmd {
+            Command::Quit => Ok((mirror, Ok(()), None)),
+            Command::Sums => {
+                let w = self.kept.as_ref().ok_or("no window to sum")?;
+                Ok((mirror, Ok(()), w.window_sums()))
+            }
+            Command::Refresh { consumed } => {
+                let w = self.kept.as_mut().ok_or("no window to collect")?;
+                let ctx = w.window.as_mut().expect("a window");
+                ctx.mirror = mirror.map(Box::new);
+                w.collect(Which::Refresh, consumed);
+                let ctx = w.window.as_mut().expect("a window");
+                Ok((ctx.mirror.take().map(|m| *m), Ok(()), None))
+            }
+            Command::Advance {
+                h,
+                gas,
+                porosity,
+                skips,
+                full,
+                consumed,
+            } => {
+                let gas = gas.map(|(mut g, law, t_ref)| {
+                    g.properties = PropertyLaw::from_name(&law).unwrap_or_default();
+                    g.t_ref = t_ref;
+                    g
+                });
+                let settings = match &mirror {
+                    Some(m) => (m.skips, m.contact_path(), m.force_isa()),
+                    None => (skips, ContactPath::Auto, ForceIsa::Auto),
+                };
+                let mut w = match self.kept.take() {
+                    _ if full => {
+                        let ctx = WindowCtx::new(
+                            self.comm.clone(),
+                            self.traffic.clone(),
+                            porosity.unwrap_or_default(),
+                            mirror.map(Box::new),
+                        );
+                        DemSolver::hand_out(ctx, settings, Which::HandOut)
+                    }
+                    Some(mut w) => {
+                        let ctx = w.window.as_mut().expect("a window");
+                        ctx.mirror = mirror.map(Box::new);
+                        w.resume_window(gas.as_ref(), h, porosity, consumed);
+                        w
+                    }
+                    None => return Err("rank 0 kept windows this rank does not hold".into()),
+                };
+                w.skips = skips;
+                let r = w.advance_polled(h, gas.as_ref(), stop);
+                if let (Ok(()), Some(g)) = (&r, &gas) {
+                    w.window_coupling(g, h);
+                }
+                w.report_step();
+                let ctx = w.window.as_mut().expect("a window");
+                let mirror = ctx.mirror.take().map(|m| *m);
+                self.kept = Some(w);
+                Ok((mirror, r, None))
+            }
+        }
+    }
+}
+
 /// Rank 0's side of a decomposed run: its own window between communication steps, and the
 /// tag of the whole state the windows hold.
 pub struct Session {
-    comm: Arc<dyn Comm>,
-    traffic: Arc<Traffic>,
-    window: Option<DemSolver>,
+    rank: Rank,
     tag: u64,
+    /// Whether the windows are ahead of the whole state of tag `tag` (it then holds only the
+    /// step's scalars and coupling fields until [`Session::refresh`]).
+    ahead: bool,
     /// The porosity the ranks mapped at the end of the last step, with its state's tag.
     porosity: Option<(u64, Vec<f64>)>,
+    /// The sums of the state of a tag.
+    sums: Option<(u64, [f64; 3])>,
 }
 
 impl Session {
@@ -75,28 +167,96 @@ impl Session {
     pub fn new(comm: Arc<dyn Comm>, traffic: Arc<Traffic>) -> Session {
         assert_eq!(comm.rank(), 0, "a session runs on rank 0");
         Session {
-            comm,
-            traffic,
-            window: None,
+            rank: Rank {
+                comm,
+                traffic,
+                kept: None,
+            },
             tag: 0,
+            ahead: false,
             porosity: None,
+            sums: None,
         }
     }
 
     /// The counters of what this rank sent.
     pub fn traffic(&self) -> &Arc<Traffic> {
-        &self.traffic
+        &self.rank.traffic
     }
 
     /// End the other ranks' [`serve`].
     pub fn quit(&self) {
-        quit(&*self.comm);
+        quit(&*self.rank.comm);
+    }
+
+    fn send(&self, cmd: &Command) {
+        let b = bincode::serialize(cmd).expect("plain data serializes");
+        let t = &self.rank.traffic;
+        t.add(&t.macro_steps, b.len() * (self.rank.comm.size() - 1));
+        self.rank.comm.broadcast(0, b);
+    }
+
+    /// Whether `dem` is the state whose windows have stepped on since (only its scalars and
+    /// coupling fields are current).
+    pub fn is_behind(&self, dem: &DemSolver) -> bool {
+        self.ahead && dem.sync_tag() == Some(self.tag)
+    }
+
+    /// Bring `dem` up to its windows if it is behind them ([`Session::is_behind`]): the ranks
+    /// send the state of their own particles.
+    pub fn refresh(&mut self, dem: &mut DemSolver) {
+        if !self.is_behind(dem) {
+            return;
+        }
+        let placeholder = dem.empty_like();
+        let whole = std::mem::replace(dem, placeholder);
+        *dem = self.refreshed(whole);
+        self.ahead = false;
+    }
+
+    /// `dem`'s state brought up to its windows (a copy if it is behind, else None).
+    pub fn collected(&mut self, dem: &DemSolver) -> Option<DemSolver> {
+        self.is_behind(dem).then(|| self.refreshed(dem.clone()))
+    }
+
+    fn refreshed(&mut self, whole: DemSolver) -> DemSolver {
+        let cmd = Command::Refresh {
+            consumed: whole.heat_rate_valid(),
+        };
+        self.send(&cmd);
+        let (m, _, _) = self
+            .rank
+            .run(cmd, Some(whole), &|| None)
+            .expect("rank 0 holds its window");
+        m.expect("rank 0 keeps the whole state")
+    }
+
+    /// (kinetic energy \[J\], sum of the temperatures \[K\], enthalpy \[J\]) of `dem` in the
+    /// threaded order, from the ranks if `dem` is behind them (None if it is not).
+    pub fn sums(&mut self, dem: &DemSolver) -> Option<[f64; 3]> {
+        if !self.is_behind(dem) {
+            return None;
+        }
+        if let Some((tag, s)) = self.sums {
+            if tag == self.tag {
+                return Some(s);
+            }
+        }
+        self.send(&Command::Sums);
+        let (_, _, s) = self
+            .rank
+            .run(Command::Sums, None, &|| None)
+            .expect("rank 0 holds its window");
+        let s = s.expect("rank 0 adds the sums");
+        self.sums = Some((self.tag, s));
+        Some(s)
     }
 
     /// Advance the whole state `dem` by `h` on the ranks: [`DemSolver::advance_polled`]'s
-    /// bits. The windows are handed out from `dem` unless they hold it already (it is the
-    /// state they were collected into last, changed since only by its coupling fields: then
-    /// only the heat rates go out); after the DEM steps what changed is collected into `dem`.
+    /// bits. The windows are handed out from `dem` unless they hold it already (the state
+    /// they stepped last, changed since only by taking up its coupling fields). After the
+    /// step `dem` holds its scalars and coupling fields, and is behind the windows until
+    /// [`Session::refresh`].
     pub fn advance(
         &mut self,
         dem: &mut DemSolver,
@@ -106,18 +266,19 @@ impl Session {
     ) -> Result<(), DemError> {
         // Refused before anything is sent, as the threaded advance refuses it.
         let nsub = dem.substeps(h)?;
-        let full = self.window.is_none() || dem.sync_tag() != Some(self.tag);
+        let held = self.rank.kept.is_some() && dem.sync_tag() == Some(self.tag);
+        let full = !held;
         let porosity = match gas {
-            Some(g) => {
-                // What the threaded step's heat_particles does first, here on the whole state
-                // (the ranks' fields of the last step, if that is where it comes from).
+            // What the threaded step's heat_particles does first, on the whole state.
+            Some(g) if full => {
                 dem.ensure_heat_rates(g, h);
-                match self.porosity.take() {
-                    Some((tag, p)) if !full && tag == self.tag => p,
-                    _ => dem.porosity(),
-                }
+                Some(dem.porosity())
             }
-            None => Vec::new(),
+            Some(_) => match self.porosity.take() {
+                Some((tag, p)) if tag == self.tag => Some(p),
+                _ => None,
+            },
+            None => None,
         };
         let law = |g: &GasFields| {
             PropertyLaw::ALL
@@ -129,48 +290,26 @@ impl Session {
         let cmd = Command::Advance {
             h,
             gas: gas.map(|g| (g.clone(), law(g), g.t_ref)),
-            porosity: porosity.clone(),
+            porosity,
             skips: dem.skips,
             full,
+            consumed: dem.heat_rate_valid(),
         };
-        let b = bincode::serialize(&cmd).expect("plain data serializes");
-        let t = &self.traffic;
-        t.add(&t.macro_steps, b.len() * (self.comm.size() - 1));
-        self.comm.broadcast(0, b);
-        let settings = (dem.skips, dem.contact_path(), dem.force_isa());
+        self.send(&cmd);
         let placeholder = dem.empty_like();
         let whole = std::mem::replace(dem, placeholder);
-        let mut w = match self.window.take() {
-            Some(mut w) if !full => {
-                let ctx = w.window.as_mut().expect("a window");
-                ctx.porosity = porosity;
-                ctx.mirror = Some(Box::new(whole));
-                w.receive_heat_rates();
-                w
-            }
-            _ => {
-                let ctx = WindowCtx::new(
-                    self.comm.clone(),
-                    self.traffic.clone(),
-                    porosity,
-                    Some(Box::new(whole)),
-                );
-                DemSolver::hand_out(ctx, settings, Which::HandOut)
-            }
-        };
-        let r = w.advance_polled(h, gas, stop);
-        let mapped = matches!((&r, gas), (Ok(()), Some(_)));
-        if let (true, Some(g)) = (mapped, gas) {
-            w.window_coupling(g, h);
-        }
-        w.collect(Which::MacroStep);
-        let ctx = w.window.as_mut().expect("a window");
-        *dem = *ctx.mirror.take().expect("rank 0 keeps the whole state");
+        let (m, r, _) = self
+            .rank
+            .run(cmd, Some(whole), stop)
+            .expect("rank 0 holds its window");
+        *dem = m.expect("rank 0 keeps the whole state");
         self.tag = NEXT_TAG.fetch_add(1, Ordering::Relaxed);
-        // The porosity at the positions now, for the next step's gas at the particles.
-        self.porosity = mapped.then(|| (self.tag, ctx.porosity.clone()));
         dem.set_sync_tag(self.tag);
-        self.window = Some(w);
+        self.ahead = true;
+        // The porosity at the positions now, for the next step's gas at the particles.
+        let w = self.rank.kept.as_ref().expect("a window");
+        self.porosity = (r.is_ok() && gas.is_some()).then(|| (self.tag, w.window_porosity()));
+        let t = &self.rank.traffic;
         t.comm_steps.fetch_add(1, Ordering::Relaxed);
         t.dem_steps.fetch_add(nsub as u64, Ordering::Relaxed);
         r
@@ -180,19 +319,22 @@ impl Session {
 /// The session this process's DEM units step on (installed on rank 0).
 static INSTALLED: Mutex<Option<Session>> = Mutex::new(None);
 
+fn installed() -> std::sync::MutexGuard<'static, Option<Session>> {
+    INSTALLED.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// On rank 0: from now on every [`crate::DemUnit`] of this process advances its particles on
 /// the ranks of `comm` (the others run [`serve`]). Returns the counters of what it sends.
 pub fn install(comm: Arc<dyn Comm>) -> Arc<Traffic> {
     let traffic = Arc::new(Traffic::default());
-    *INSTALLED.lock().unwrap_or_else(|e| e.into_inner()) =
-        Some(Session::new(comm, traffic.clone()));
+    *installed() = Some(Session::new(comm, traffic.clone()));
     traffic
 }
 
 /// On rank 0, at the end: the other ranks' [`serve`] returns; the units step on their own
 /// threads again.
 pub fn finish() {
-    if let Some(s) = INSTALLED.lock().unwrap_or_else(|e| e.into_inner()).take() {
+    if let Some(s) = installed().take() {
         s.quit();
     }
 }
@@ -204,25 +346,43 @@ pub fn quit(comm: &dyn Comm) {
 
 /// The counters of the installed session, if any.
 pub fn traffic() -> Option<Arc<Traffic>> {
-    INSTALLED
-        .lock()
-        .unwrap_or_else(|e| e.into_inner())
-        .as_ref()
-        .map(|s| s.traffic.clone())
+    installed().as_ref().map(|s| s.traffic().clone())
 }
 
 /// [`DemSolver::advance_polled`] on the installed session's ranks, or on this process's
-/// threads if none is installed: the same bits either way.
+/// threads if none is installed: the same bits either way. On the ranks `dem` is then behind
+/// them (see [`refresh`]).
 pub fn advance(
     dem: &mut DemSolver,
     h: f64,
     gas: Option<&GasFields>,
     stop: &dyn Fn() -> Option<String>,
 ) -> Result<(), DemError> {
-    let mut installed = INSTALLED.lock().unwrap_or_else(|e| e.into_inner());
-    match installed.as_mut() {
+    match installed().as_mut() {
         Some(s) => s.advance(dem, h, gas, stop),
         None => dem.advance_polled(h, gas, stop),
+    }
+}
+
+/// Bring `dem` up to the installed session's ranks if it is behind them (before reading its
+/// particles, copying or saving it).
+pub fn refresh(dem: &mut DemSolver) {
+    if let Some(s) = installed().as_mut() {
+        s.refresh(dem);
+    }
+}
+
+/// `dem` brought up to the ranks: a copy if it is behind them, else None (use `dem`).
+pub fn collected(dem: &DemSolver) -> Option<DemSolver> {
+    installed().as_mut().and_then(|s| s.collected(dem))
+}
+
+/// (kinetic energy \[J\], mean temperature \[K\], enthalpy \[J\]) of `dem`, from the ranks if it
+/// is behind them: the threaded sums' bits either way.
+pub fn scalars(dem: &DemSolver) -> [f64; 3] {
+    match installed().as_mut().and_then(|s| s.sums(dem)) {
+        Some([ke, t, h]) => [ke, t / dem.len().max(1) as f64, h],
+        None => [dem.kinetic_energy(), dem.mean_temperature(), dem.enthalpy()],
     }
 }
 
@@ -234,49 +394,19 @@ pub fn serve(comm: Arc<dyn Comm>) -> Result<(), String> {
 /// [`serve`], counting what this rank sends into `traffic` (ranks that are threads of one
 /// process may share one).
 pub fn serve_counted(comm: Arc<dyn Comm>, traffic: Arc<Traffic>) -> Result<(), String> {
-    let mut kept: Option<DemSolver> = None;
+    let mut rank = Rank {
+        comm: comm.clone(),
+        traffic,
+        kept: None,
+    };
     loop {
         let b = comm.broadcast(0, Vec::new());
         let cmd: Command =
             bincode::deserialize(&b).map_err(|e| format!("rank 0's command: {e}"))?;
-        let (h, gas, porosity, skips, full) = match cmd {
-            Command::Quit => return Ok(()),
-            Command::Advance {
-                h,
-                gas,
-                porosity,
-                skips,
-                full,
-            } => (h, gas, porosity, skips, full),
-        };
-        let gas = gas.map(|(mut g, law, t_ref)| {
-            g.properties = PropertyLaw::from_name(&law).unwrap_or_default();
-            g.t_ref = t_ref;
-            g
-        });
-        let mut w = match kept.take() {
-            Some(mut w) if !full => {
-                let ctx = w.window.as_mut().expect("a window");
-                ctx.porosity = porosity;
-                w.receive_heat_rates();
-                w
-            }
-            Some(_) | None if !full => {
-                return Err("rank 0 kept windows this rank does not hold".into());
-            }
-            _ => {
-                let ctx = WindowCtx::new(comm.clone(), traffic.clone(), porosity, None);
-                let like = (skips, ContactPath::Auto, ForceIsa::Auto);
-                DemSolver::hand_out(ctx, like, Which::HandOut)
-            }
-        };
-        w.skips = skips;
-        // Errors are found by every rank alike; rank 0 reports them.
-        let r = w.advance_polled(h, gas.as_ref(), &|| None);
-        if let (Ok(()), Some(g)) = (&r, &gas) {
-            w.window_coupling(g, h);
+        if matches!(cmd, Command::Quit) {
+            return Ok(());
         }
-        w.collect(Which::MacroStep);
-        kept = Some(w);
+        // A step's errors are found by every rank alike; rank 0 reports them.
+        let _ = rank.run(cmd, None, &|| None)?;
     }
 }

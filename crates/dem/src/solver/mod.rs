@@ -348,6 +348,11 @@ impl DemSolver {
         self.force_isa
     }
 
+    /// Whether the heat rates of the last coupling fields are the ones in use.
+    pub(crate) fn heat_rate_valid(&self) -> bool {
+        self.heat_rate_valid
+    }
+
     /// The tag of the decomposed run's collection this state came from ([`crate::cluster`]).
     pub(crate) fn sync_tag(&self) -> Option<u64> {
         self.sync.0

@@ -303,7 +303,9 @@ impl DemSolver {
         }
     }
 
-    fn collected(&self) -> Collected {
+    /// The own particles' changing state; heat rates those of the last coupling fields if
+    /// `new_rates`, else the ones in use.
+    fn collected(&self, new_rates: bool) -> Collected {
         let own = self.local().owned;
         let l = &self.list;
         let (e0, e1) = (l.start[own.start] as usize, l.start[own.end] as usize);
@@ -318,17 +320,20 @@ impl DemSolver {
             torque: p.torque[own.clone()].to_vec(),
             xi: l.xi[e0..e1].to_vec(),
             touch: l.touch[e0..e1].to_vec(),
-            gas: self.gas.slice(own),
+            gas: self.gas.slice(own.clone()),
             chunk_walls: self
                 .window
                 .as_ref()
                 .map(|w| w.chunk_walls.clone())
                 .unwrap_or_default(),
-            rates: self
-                .window
-                .as_ref()
-                .map(|w| w.new_rates.clone())
-                .unwrap_or_default(),
+            rates: match &self.window {
+                Some(w) if new_rates => w.new_rates.clone(),
+                _ => self
+                    .heat_rate
+                    .get(own)
+                    .map(|r| r.to_vec())
+                    .unwrap_or_default(),
+            },
         }
     }
 
@@ -345,13 +350,15 @@ impl DemSolver {
     }
 
     /// Put the ranks' collected windows (rank order) back into this whole state, which
-    /// holds everything else as the windows were handed out from it.
-    fn put_back(&mut self, parts: Vec<Collected>, s: Scalars) -> Vec<f64> {
+    /// holds everything else as the windows were handed out from it; the wall forces of
+    /// their chunks, added in chunk order from zero as the threaded pass does.
+    fn put_back(&mut self, parts: Vec<Collected>) -> [V3; 6] {
         let n = self.len();
-        let mut rates = Vec::new();
         let mut wall = [[0.0; 3]; 6];
         let with_gas = parts.iter().any(|c| !c.gas.u.is_empty());
+        let with_rates = parts.iter().any(|c| !c.rates.is_empty());
         let mut gas = super::GasAtParticles::default();
+        let mut rates = Vec::with_capacity(if with_rates { n } else { 0 });
         for c in parts {
             let r = c.lo..c.lo + c.x.len();
             let p = &mut self.particles;
@@ -369,7 +376,6 @@ impl DemSolver {
                 gas.append(c.gas);
             }
             rates.extend(c.rates);
-            // The threaded pass adds the chunks' wall forces in chunk order from zero.
             for cw in &c.chunk_walls {
                 for (w, f) in wall.iter_mut().zip(cw) {
                     *w = add(*w, *f);
@@ -378,6 +384,14 @@ impl DemSolver {
         }
         debug_assert!(!with_gas || gas.u.len() == n);
         self.gas = gas;
+        if with_rates {
+            self.heat_rate = rates;
+        }
+        wall
+    }
+
+    /// The scalars of a step (equal on every rank) into this whole state.
+    fn set_scalars(&mut self, s: Scalars, wall: [V3; 6]) {
         self.wall_force = wall;
         self.time = s.time;
         self.steps = s.steps;
@@ -386,7 +400,6 @@ impl DemSolver {
         self.moved = s.moved;
         self.drifted = s.drifted;
         self.max_overlap_ratio = s.max_overlap_ratio;
-        rates
     }
 
     pub(crate) fn window_part(&self) -> &Part {
@@ -409,36 +422,146 @@ impl DemSolver {
         }
     }
 
-    /// Collect every rank's window on rank 0 (into its mirror); the others' windows stay.
-    pub(crate) fn collect(&mut self, what: Which) {
+    /// Collect every rank's own particles on rank 0 (into its mirror); the windows stay.
+    /// Within a step (a rebuild) the step's scalars go too; a refresh (`Which::Refresh`)
+    /// brings a state behind its windows up to them, the heat rates of the last coupling
+    /// fields if `new_rates` (its step took them up).
+    pub(crate) fn collect(&mut self, what: Which, new_rates: bool) {
         let Some(ctx) = self.window.as_ref() else {
             return;
         };
-        let c = bincode::serialize(&self.collected()).expect("plain data serializes");
+        let c = bincode::serialize(&self.collected(new_rates)).expect("plain data serializes");
         let mut to = vec![Vec::new(); ctx.parts.len()];
         to[0] = c;
         let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        if ctx.me() != 0 {
+            return;
+        }
+        let parts = got
+            .iter()
+            .map(|b| bincode::deserialize(b).expect("a rank's window decodes"))
+            .collect();
+        let s = self.scalars();
+        let refresh = matches!(what, Which::Refresh);
         let ctx = self.window.as_mut().expect("a window");
-        ctx.new_rates.clear();
-        let fields = ctx.fields.take();
-        if ctx.me() == 0 {
-            let parts = got
-                .iter()
-                .map(|b| bincode::deserialize(b).expect("a rank's window decodes"))
-                .collect();
-            let s = self.scalars();
-            let ctx = self.window.as_mut().expect("a window");
-            let mirror = ctx.mirror.as_mut().expect("rank 0 holds the mirror");
-            let heat_rate = mirror.put_back(parts, s);
-            if let Some((h, gas, fields)) = fields {
-                mirror.precomputed = PrecomputedSlot(Some(Box::new(Precomputed {
-                    h,
-                    gas,
-                    fields,
-                    heat_rate,
-                })));
+        let mirror = ctx.mirror.as_mut().expect("rank 0 holds the mirror");
+        let wall = mirror.put_back(parts);
+        if !refresh {
+            mirror.set_scalars(s, wall);
+        }
+    }
+
+    /// The end of a step on every rank: rank 0's whole state takes the step's scalars, the
+    /// wall forces of every rank's chunks and the coupling fields the ranks mapped; the
+    /// particles stay on the ranks (the whole state is behind them until a refresh).
+    pub(crate) fn report_step(&mut self) {
+        let ctx = self.window.as_ref().expect("a window");
+        let mut to = vec![Vec::new(); ctx.parts.len()];
+        to[0] = bincode::serialize(&ctx.chunk_walls).expect("serializes");
+        let got = ctx.all_to_all(&ctx.traffic.macro_steps, to);
+        if ctx.me() != 0 {
+            return;
+        }
+        let mut wall = [[0.0; 3]; 6];
+        for b in &got {
+            let walls: Vec<[V3; 6]> = bincode::deserialize(b).expect("wall forces decode");
+            for cw in &walls {
+                for (w, f) in wall.iter_mut().zip(cw) {
+                    *w = add(*w, *f);
+                }
             }
         }
+        let s = self.scalars();
+        let ctx = self.window.as_mut().expect("a window");
+        let fields = ctx.fields.take();
+        let mirror = ctx.mirror.as_mut().expect("rank 0 holds the mirror");
+        mirror.set_scalars(s, wall);
+        if let Some((h, gas, fields)) = fields {
+            mirror.precomputed = PrecomputedSlot(Some(Box::new(Precomputed { h, gas, fields })));
+        }
+    }
+
+    /// A window the ranks kept, at the start of the next step: the heat rates of the last
+    /// coupling fields if the whole state took them up (`consumed`), else mapped now as the
+    /// threaded step's heat_particles does (with gas); the porosity at the current
+    /// positions, mapped by the ranks if rank 0 does not have it.
+    pub(crate) fn resume_window(
+        &mut self,
+        gas: Option<&GasFields>,
+        h: f64,
+        porosity: Option<Vec<f64>>,
+        consumed: bool,
+    ) {
+        if let Some(p) = porosity {
+            self.window.as_mut().expect("a window").porosity = p;
+        }
+        match gas {
+            Some(g) if !consumed => {
+                // Also maps the porosity; the fields themselves are not needed.
+                self.window_coupling(g, h);
+                self.window.as_mut().expect("a window").fields = None;
+            }
+            Some(_) if self.window.as_ref().is_some_and(|w| w.porosity.is_empty()) => {
+                let p = self.window_porosity_map();
+                self.window.as_mut().expect("a window").porosity = p;
+            }
+            _ => {}
+        }
+        if consumed || gas.is_some() {
+            let own = self.local().owned;
+            let ctx = self.window.as_mut().expect("a window");
+            let rates = std::mem::take(&mut ctx.new_rates);
+            if rates.len() == own.len() {
+                // Ghosts' rates do not matter: their temperatures come from their owners.
+                self.heat_rate.resize(self.len(), 0.0);
+                self.heat_rate[own].copy_from_slice(&rates);
+                self.heat_rate_valid = true;
+            }
+        }
+        // The stencils of the last step's positions are no longer current.
+        self.stencils.key = None;
+    }
+
+    /// The porosity the window holds (mapped at its current positions by the last coupling).
+    pub(crate) fn window_porosity(&self) -> Vec<f64> {
+        self.window
+            .as_ref()
+            .map(|w| w.porosity.clone())
+            .unwrap_or_default()
+    }
+
+    /// Each own particle's kinetic energy, temperature and enthalpy, added on rank 0 in the
+    /// threaded sums' order (collective; None on the other ranks).
+    pub(crate) fn window_sums(&self) -> Option<[f64; 3]> {
+        let ctx = self.window.as_ref().expect("a window");
+        let p = &self.particles;
+        let cp = self.params.cp;
+        let own = self.local().owned;
+        let v: Vec<[f64; 3]> = own
+            .map(|i| {
+                let m = p.mass[i];
+                let d = p.diameter[i];
+                let inertia = m * d * d / 10.0;
+                let ke = 0.5 * m * crate::vec3::norm2(p.v[i])
+                    + 0.5 * inertia * crate::vec3::norm2(p.w[i]);
+                [ke, p.temperature[i], m * cp * p.temperature[i]]
+            })
+            .collect();
+        let mut to = vec![Vec::new(); ctx.parts.len()];
+        to[0] = bincode::serialize(&v).expect("serializes");
+        let got = ctx.all_to_all(&ctx.traffic.macro_steps, to);
+        if ctx.me() != 0 {
+            return None;
+        }
+        let all: Vec<[f64; 3]> = got
+            .iter()
+            .flat_map(|b| bincode::deserialize::<Vec<[f64; 3]>>(b).expect("sums decode"))
+            .collect();
+        Some([
+            all.iter().map(|a| a[0]).sum(),
+            all.iter().map(|a| a[1]).sum(),
+            all.iter().map(|a| a[2]).sum(),
+        ])
     }
 
     /// Hand out the windows of rank 0's mirror (cut anew: after a rebuild the chunks
@@ -463,29 +586,6 @@ impl DemSolver {
         w
     }
 
-    /// Rank 0 sends every window the heat rates (and their validity) of its whole state,
-    /// mapped since the windows were collected; the others take theirs.
-    pub(crate) fn receive_heat_rates(&mut self) {
-        let ctx = self.window.as_ref().expect("a window");
-        let mut to = vec![Vec::new(); ctx.parts.len()];
-        if let Some(m) = &ctx.mirror {
-            let whole = m.heat_rate.len() == m.len();
-            for (t, q) in to.iter_mut().zip(&ctx.parts) {
-                let rates = if whole {
-                    &m.heat_rate[q.lo..q.hi]
-                } else {
-                    &[][..]
-                };
-                *t = bincode::serialize(&(m.heat_rate_valid, rates)).expect("serializes");
-            }
-        }
-        let got = ctx.all_to_all(&ctx.traffic.macro_steps, to);
-        let (valid, rates): (bool, Vec<f64>) =
-            bincode::deserialize(&got[0]).expect("heat rates decode");
-        self.heat_rate_valid = valid;
-        self.heat_rate = rates;
-    }
-
     /// A solver with no particles and this one's settings (a place holder).
     pub(crate) fn empty_like(&self) -> DemSolver {
         let none = Part {
@@ -503,7 +603,7 @@ impl DemSolver {
     /// The collective neighbour-list rebuild: rank 0 rebuilds the collected whole state as
     /// the threaded run does (re-sort, list, history, chunks), then hands out new windows.
     pub(crate) fn window_rebuild(&mut self) {
-        self.collect(Which::Rebuild);
+        self.collect(Which::Rebuild, false);
         let mut ctx = self.window.take().expect("a window");
         if let Some(m) = ctx.mirror.as_mut() {
             m.rebuild();
@@ -512,7 +612,7 @@ impl DemSolver {
         *self = DemSolver::hand_out(ctx, like, Which::Rebuild);
     }
 
-    /// The ghosts' positions, velocities and spins from their owners.
+    /// The ghosts' positions, velocities, spins and temperatures from their owners.
     pub(crate) fn exchange_ghosts(&mut self) {
         let Some(ctx) = self.window.as_ref() else {
             return;
@@ -530,19 +630,26 @@ impl DemSolver {
                     return Vec::new();
                 }
                 let r = a - mine.lo..b - mine.lo;
-                bincode::serialize(&(a, &p.x[r.clone()], &p.v[r.clone()], &p.w[r]))
-                    .expect("plain data serializes")
+                bincode::serialize(&(
+                    a,
+                    &p.x[r.clone()],
+                    &p.v[r.clone()],
+                    &p.w[r.clone()],
+                    &p.temperature[r],
+                ))
+                .expect("plain data serializes")
             })
             .collect();
         let got = ctx.all_to_all(&ctx.traffic.ghosts, to);
         let p = &mut self.particles;
         for b in got.iter().filter(|b| !b.is_empty()) {
-            let (a, x, v, w): (usize, Vec<V3>, Vec<V3>, Vec<V3>) =
-                bincode::deserialize(b).expect("ghosts decode");
+            type Ghosts = (usize, Vec<V3>, Vec<V3>, Vec<V3>, Vec<f64>);
+            let (a, x, v, w, t): Ghosts = bincode::deserialize(b).expect("ghosts decode");
             let k = a - mine.lo;
             p.x[k..k + x.len()].copy_from_slice(&x);
             p.v[k..k + v.len()].copy_from_slice(&v);
             p.w[k..k + w.len()].copy_from_slice(&w);
+            p.temperature[k..k + t.len()].copy_from_slice(&t);
         }
     }
 
@@ -626,16 +733,16 @@ pub(crate) struct PassOut {
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Which {
     Rebuild,
-    MacroStep,
     HandOut,
+    Refresh,
 }
 
 impl Which {
     fn counter(self, t: &Traffic) -> &std::sync::atomic::AtomicU64 {
         match self {
             Which::Rebuild => &t.rebuilds,
-            Which::MacroStep => &t.macro_steps,
             Which::HandOut => &t.handouts,
+            Which::Refresh => &t.refreshes,
         }
     }
 }
@@ -654,7 +761,6 @@ pub(crate) struct Precomputed {
     h: f64,
     gas: GasFields,
     fields: DemFields,
-    heat_rate: Vec<f64>,
 }
 
 /// A cache that takes no part in comparisons of states.
@@ -668,13 +774,14 @@ impl PartialEq for PrecomputedSlot {
 }
 
 impl DemSolver {
-    /// The fields mapped by the ranks for this gas and step, with their heat rates (once).
+    /// The fields mapped by the ranks for this gas and step (once); taken up, their heat
+    /// rates count as this state's.
     pub(super) fn take_precomputed(&mut self, gas: &GasFields, h: f64) -> Option<DemFields> {
         let pc = self.precomputed.0.take()?;
-        if pc.h != h || pc.gas != *gas || pc.heat_rate.len() != self.len() {
+        if pc.h != h || pc.gas != *gas {
             return None;
         }
-        self.heat_rate = pc.heat_rate;
+        // Its heat rates stay on the ranks until a refresh brings them.
         self.heat_rate_valid = true;
         Some(pc.fields)
     }
@@ -720,6 +827,26 @@ impl DemSolver {
         Some(out)
     }
 
+    /// The porosity at the current positions, mapped by the ranks (collective).
+    pub(crate) fn window_porosity_map(&self) -> Vec<f64> {
+        let blocks = self.owned_blocks();
+        self.porosity_of(&blocks)
+    }
+
+    /// The porosity from the windows' own blocks `blocks`, folded on rank 0 and sent to all.
+    fn porosity_of(&self, blocks: &(usize, Vec<super::stencils::StencilBlock>)) -> Vec<f64> {
+        let vc = self.kernel.grid.cell_volume();
+        let p = &self.particles;
+        let solid = self.window_map(blocks, |i| [p.volume(i)]);
+        let porosity = solid.map(|[s]| s.iter().map(|s| 1.0 - s / vc).collect::<Vec<_>>());
+        let ctx = self.window.as_ref().expect("a window");
+        let b = ctx.broadcast(
+            &ctx.traffic.macro_steps,
+            bincode::serialize(&porosity.unwrap_or_default()).expect("serializes"),
+        );
+        bincode::deserialize(&b).expect("the porosity decodes")
+    }
+
     /// The coupling fields at the end of a communication step `h`, mapped by the ranks
     /// (collective): the porosity from every window's blocks (sent back to all), the drag and
     /// heat rates of each window's particles, their fields. Rank 0 keeps the fields for its
@@ -729,15 +856,8 @@ impl DemSolver {
         hotbed_stages::time(hotbed_stages::Stage::CouplingFields, || {
             let vc = self.kernel.grid.cell_volume();
             let blocks = self.owned_blocks();
-            let p = &self.particles;
-            let solid = self.window_map(&blocks, |i| [p.volume(i)]);
-            let porosity = solid.map(|[s]| s.iter().map(|s| 1.0 - s / vc).collect::<Vec<_>>());
+            let porosity = self.porosity_of(&blocks);
             let ctx = self.window.as_ref().expect("a window");
-            let b = ctx.broadcast(
-                &ctx.traffic.macro_steps,
-                bincode::serialize(&porosity.unwrap_or_default()).expect("serializes"),
-            );
-            let porosity: Vec<f64> = bincode::deserialize(&b).expect("the porosity decodes");
             // The rates of the particles of the owned blocks (local a0..).
             let cells = super::coupling_map::rate_cells(gas, &porosity);
             let (b0, blks) = &blocks;
