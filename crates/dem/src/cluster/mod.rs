@@ -67,6 +67,9 @@ enum Command {
 /// Tags of collected states, unique in this process.
 static NEXT_TAG: AtomicU64 = AtomicU64::new(1);
 
+/// What a command gave: rank 0's whole state back, the step's result, the sums.
+type Ran = (Option<DemSolver>, Result<(), DemError>, Option<[f64; 3]>);
+
 /// Every rank's side of one command (rank 0 with its whole state in the window's mirror).
 struct Rank {
     comm: Arc<dyn Comm>,
@@ -83,7 +86,7 @@ impl Rank {
         cmd: Command,
         mirror: Option<DemSolver>,
         stop: &dyn Fn() -> Option<String>,
-    ) -> Result<(Option<DemSolver>, Result<(), DemError>, Option<[f64; 3]>), String> {
+    ) -> Result<Ran, String> {
         match cmd {
             Command::Quit => Ok((mirror, Ok(()), None)),
             Command::Sums => {
