@@ -6,11 +6,20 @@
 
 mod common;
 
-use common::lattice::solver;
+use common::lattice::{solver, solver_mix};
 use hotbed::dem::cluster::{self, Comm, Session, ThreadComm, Traffic};
 use hotbed::dem::{DemFields, DemSolver, GasFields};
 use hotbed::scene::Integrator;
 use std::sync::Arc;
+
+/// The lattice: one size under Euler, a polydisperse one (every third particle 1.4 d) under
+/// velocity Verlet.
+fn bed(integrator: Integrator) -> DemSolver {
+    match integrator {
+        Integrator::Euler => solver(integrator),
+        Integrator::VelocityVerlet => solver_mix(integrator, true),
+    }
+}
 
 /// Macro steps and DEM steps per macro step.
 const STEPS: usize = 30;
@@ -41,7 +50,7 @@ fn compared(k: usize) -> bool {
 
 /// Every macro step's [`Step`], stepped on the threads of this process.
 fn threaded(integrator: Integrator, with_gas: bool) -> Vec<Step> {
-    let mut s = solver(integrator);
+    let mut s = bed(integrator);
     let h = SUB as f64 * s.params.dt;
     let g = gas(s.kernel.grid.cells());
     (0..STEPS)
@@ -72,7 +81,7 @@ fn decomposed(
         .collect();
     let traffic = Arc::new(Traffic::default());
     let mut session = Session::new(root, traffic.clone());
-    let mut s = solver(integrator);
+    let mut s = bed(integrator);
     let h = SUB as f64 * s.params.dt;
     let g = gas(s.kernel.grid.cells());
     let mut chunks = Vec::new();
@@ -101,7 +110,8 @@ fn decomposed(
 
 fn check(integrator: Integrator, with_gas: bool) {
     let reference = threaded(integrator, with_gas);
-    for ranks in [1, 2, 3, 5] {
+    // 9 ranks: more than chunks, some hold nothing.
+    for ranks in [1, 2, 3, 5, 9] {
         let (got, traffic, chunks) = decomposed(ranks, integrator, with_gas);
         for (k, (a, b)) in reference.iter().zip(&got).enumerate() {
             assert!(
@@ -129,7 +139,8 @@ fn check(integrator: Integrator, with_gas: bool) {
             chunks.iter().max(),
             &traffic[..4]
         );
-        if ranks > 1 {
+        // Rank 0 owns chunks (and sends ghosts) while there are at least as many as ranks.
+        if ranks > 1 && ranks <= s.list.chunks() {
             assert!(traffic[0] > 0, "no ghosts were sent");
         }
     }

@@ -88,7 +88,7 @@ pub use hotbed_model::scene::MAX_BINS;
 
 /// Bins along each axis for bins at least `bin` wide, widened until at most [`MAX_BINS`].
 #[allow(clippy::neg_cmp_op_on_partial_ord)]
-fn bin_counts(size: V3, bin: f64) -> [usize; 3] {
+pub(crate) fn bin_counts(size: V3, bin: f64) -> [usize; 3] {
     let count = |w: f64| -> [f64; 3] { std::array::from_fn(|a| (size[a] / w).floor().max(1.0)) };
     let mut w = bin;
     let mut c = count(w);

@@ -33,6 +33,7 @@ mod integration;
 mod params;
 mod stencils;
 mod window;
+mod window_rebuild;
 
 pub use coupling_map::GasAtParticles;
 pub use params::{scene_contact_time, tenth_tc_substeps, DemParams, MAX_OVERLAP_RATIO};

@@ -76,6 +76,11 @@ pub(crate) struct WindowCtx {
     /// Rank 0: the coupling fields of the last [`DemSolver::window_coupling`] (step, gas,
     /// fields).
     pub(crate) fields: Option<(f64, GasFields, DemFields)>,
+    /// Whether the ranks rebuilt the list since the windows were handed out or collected
+    /// whole: rank 0's whole state then needs everything, not only what steps change.
+    pub(crate) restructured: bool,
+    /// The chunk starts of the whole state (n at the end) at the last rebuild.
+    pub(crate) chunk_start: Vec<u32>,
 }
 
 impl Clone for WindowCtx {
@@ -89,6 +94,8 @@ impl Clone for WindowCtx {
             mirror: None,
             new_rates: Vec::new(),
             fields: None,
+            restructured: self.restructured,
+            chunk_start: self.chunk_start.clone(),
         }
     }
 }
@@ -116,6 +123,8 @@ impl WindowCtx {
             mirror,
             new_rates: Vec::new(),
             fields: None,
+            restructured: false,
+            chunk_start: Vec::new(),
         })
     }
 
@@ -215,6 +224,25 @@ struct Collected {
     chunk_walls: Vec<[V3; 6]>,
     /// Heat rates of the coupling fields mapped at the end of the step (empty: none).
     rates: Vec<f64>,
+    /// After a rebuild on the ranks: what else rank 0 needs.
+    whole: Option<Whole>,
+}
+
+/// The own particles' fixed quantities and list structure (after a rebuild on the ranks).
+#[derive(Serialize, Deserialize)]
+struct Whole {
+    id: Vec<u32>,
+    /// diameter, density, mass, 1/m, 1/I.
+    scalars: [Vec<f64>; 5],
+    fixed: Vec<bool>,
+    /// Entries per own particle, partners in global indices, keys.
+    counts: Vec<u32>,
+    j: Vec<u32>,
+    key: Vec<u32>,
+    x_ref: Vec<V3>,
+    /// The list's build count and the whole chunk starts (rank 0's are used).
+    builds: u64,
+    chunk_start: Vec<u32>,
 }
 
 /// What rank 0 keeps of rank 0's window scalars when it collects (the others' are equal).
@@ -330,10 +358,35 @@ impl DemSolver {
                 Some(w) if new_rates => w.new_rates.clone(),
                 _ => self
                     .heat_rate
-                    .get(own)
+                    .get(own.clone())
                     .map(|r| r.to_vec())
                     .unwrap_or_default(),
             },
+            whole: self.window.as_ref().filter(|w| w.restructured).map(|w| {
+                let lo = w.part().lo as u32;
+                Whole {
+                    id: p.id[own.clone()].to_vec(),
+                    scalars: [
+                        p.diameter[own.clone()].to_vec(),
+                        p.density[own.clone()].to_vec(),
+                        p.mass[own.clone()].to_vec(),
+                        p.inv_mass[own.clone()].to_vec(),
+                        p.inv_inertia[own.clone()].to_vec(),
+                    ],
+                    fixed: p.fixed[own.clone()].to_vec(),
+                    counts: (own.start..own.end)
+                        .map(|i| l.start[i + 1] - l.start[i])
+                        .collect(),
+                    j: l.j[e0..e1]
+                        .iter()
+                        .map(|&j| if j >= WALL_KEY0 { j } else { j + lo })
+                        .collect(),
+                    key: l.key[e0..e1].to_vec(),
+                    x_ref: l.x_ref[own.clone()].to_vec(),
+                    builds: l.builds,
+                    chunk_start: w.chunk_start.clone(),
+                }
+            }),
         }
     }
 
@@ -352,8 +405,11 @@ impl DemSolver {
     /// Put the ranks' collected windows (rank order) back into this whole state, which
     /// holds everything else as the windows were handed out from it; the wall forces of
     /// their chunks, added in chunk order from zero as the threaded pass does.
-    fn put_back(&mut self, parts: Vec<Collected>) -> [V3; 6] {
+    fn put_back(&mut self, mut parts: Vec<Collected>) -> [V3; 6] {
         let n = self.len();
+        if parts.iter().any(|c| c.whole.is_some()) {
+            self.put_back_structure(&mut parts);
+        }
         let mut wall = [[0.0; 3]; 6];
         let with_gas = parts.iter().any(|c| !c.gas.u.is_empty());
         let with_rates = parts.iter().any(|c| !c.rates.is_empty());
@@ -388,6 +444,47 @@ impl DemSolver {
             self.heat_rate = rates;
         }
         wall
+    }
+
+    /// The particles' order, fixed quantities and list structure from the ranks, after a
+    /// rebuild on them (the changing state follows in [`DemSolver::put_back`]).
+    fn put_back_structure(&mut self, parts: &mut [Collected]) {
+        let n = self.len();
+        let p = &mut self.particles;
+        let l = &mut self.list;
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0u32);
+        let (mut j, mut key, mut x_ref) = (Vec::new(), Vec::new(), Vec::with_capacity(n));
+        let mut at = 0;
+        for c in parts.iter_mut() {
+            let w = c.whole.take().expect("every rank sends the structure");
+            let r = at..at + w.id.len();
+            at = r.end;
+            p.id[r.clone()].copy_from_slice(&w.id);
+            let [d, rho, m, im, ii] = &w.scalars;
+            p.diameter[r.clone()].copy_from_slice(d);
+            p.density[r.clone()].copy_from_slice(rho);
+            p.mass[r.clone()].copy_from_slice(m);
+            p.inv_mass[r.clone()].copy_from_slice(im);
+            p.inv_inertia[r.clone()].copy_from_slice(ii);
+            p.fixed[r].copy_from_slice(&w.fixed);
+            for k in w.counts {
+                start.push(start.last().copied().unwrap_or(0) + k);
+            }
+            j.extend(w.j);
+            key.extend(w.key);
+            x_ref.extend(w.x_ref);
+            if c.lo == 0 {
+                l.builds = w.builds;
+                l.chunk_start = w.chunk_start;
+            }
+        }
+        let e = j.len();
+        (l.start, l.j, l.key, l.x_ref) = (start, j, key, x_ref);
+        l.xi.resize(e, [0.0; 3]);
+        l.touch.resize(e, 0);
+        l.checked = Checked(true);
+        self.precomputed = Default::default();
     }
 
     /// The scalars of a step (equal on every rank) into this whole state.
@@ -434,6 +531,9 @@ impl DemSolver {
         let mut to = vec![Vec::new(); ctx.parts.len()];
         to[0] = c;
         let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        // Rank 0's whole state has the structure now.
+        self.window.as_mut().expect("a window").restructured = false;
+        let ctx = self.window.as_ref().expect("a window");
         if ctx.me() != 0 {
             return;
         }
@@ -600,16 +700,9 @@ impl DemSolver {
         e
     }
 
-    /// The collective neighbour-list rebuild: rank 0 rebuilds the collected whole state as
-    /// the threaded run does (re-sort, list, history, chunks), then hands out new windows.
+    /// The collective neighbour-list rebuild, on every rank ([`super::window_rebuild`]).
     pub(crate) fn window_rebuild(&mut self) {
-        self.collect(Which::Rebuild, false);
-        let mut ctx = self.window.take().expect("a window");
-        if let Some(m) = ctx.mirror.as_mut() {
-            m.rebuild();
-        }
-        let like = (self.skips, self.contact_path, self.force_isa);
-        *self = DemSolver::hand_out(ctx, like, Which::Rebuild);
+        self.distributed_rebuild();
     }
 
     /// The ghosts' positions, velocities, spins and temperatures from their owners.
@@ -732,7 +825,6 @@ pub(crate) struct PassOut {
 /// Which counter a window transfer goes to.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Which {
-    Rebuild,
     HandOut,
     Refresh,
 }
@@ -740,7 +832,6 @@ pub(crate) enum Which {
 impl Which {
     fn counter(self, t: &Traffic) -> &std::sync::atomic::AtomicU64 {
         match self {
-            Which::Rebuild => &t.rebuilds,
             Which::HandOut => &t.handouts,
             Which::Refresh => &t.refreshes,
         }
