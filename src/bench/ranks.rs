@@ -13,7 +13,7 @@ use crate::dem::{DemSolver, GasFields};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// The gas: upward at 1.5 m/s (about 1.5 u_mf of 2 mm glass), 300 K.
+/// The gas: upward at 1.5 m/s (about 1.5 u_mf of 2 mm glass, 1.04 u_mf of 3 mm), 300 K.
 fn gas(cells: usize) -> GasFields {
     GasFields::uniform(
         cells,
@@ -26,6 +26,9 @@ fn gas(cells: usize) -> GasFields {
         1010.0,
     )
 }
+
+/// DEM steps per communication step.
+const MACRO: f64 = 10.0;
 
 fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
     rayon::ThreadPoolBuilder::new()
@@ -45,7 +48,7 @@ struct Side {
 fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, String> {
     let mut s = bed.clone();
     let g = gas(s.kernel.grid.cells());
-    let h = 10.0 * s.params.dt;
+    let h = MACRO * s.params.dt;
     let t = Instant::now();
     pool(threads)?.install(|| -> Result<(), String> {
         for _ in 0..steps {
@@ -79,7 +82,7 @@ fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, Strin
     let mut session = Session::new(root, traffic.clone());
     let mut s = bed.clone();
     let g = gas(s.kernel.grid.cells());
-    let h = 10.0 * s.params.dt;
+    let h = MACRO * s.params.dt;
     let t = Instant::now();
     let r = pool(1)?.install(|| -> Result<(), String> {
         for _ in 0..steps {
@@ -105,18 +108,48 @@ fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, Strin
     })
 }
 
-/// `hotbed bench ranks`: for each bed size, threads then ranks then threads then ranks (the
-/// best of two each, so that both see the same machine).
-pub fn ranks(particles: &[usize], ranks: usize, steps: usize) -> Result<(), String> {
+/// The bed of a preset or scene file: its prepared bed (made and cached as `hotbed run` does).
+fn scene_bed(name: &str) -> Result<DemSolver, String> {
+    let scene = crate::presets::load(name).map_err(|e| e.to_string())?;
+    let res = crate::export::dem_resources(&scene).map_err(|e| e.to_string())?;
+    let p = match res.iter().find(|(n, _)| n == crate::dem::BED_RESOURCE) {
+        Some((_, bytes)) => {
+            let tmp = crate::interrupt::TempDir::new("hotbed-bench-ranks-")
+                .map_err(|e| format!("cannot make a temporary folder: {e}"))?;
+            let f = tmp.path().join("bed.dat");
+            std::fs::write(&f, bytes).map_err(|e| format!("{}: {e}", f.display()))?;
+            crate::dem::bed::load_bed(&f).map_err(|e| e.to_string())?
+        }
+        None => crate::dem::bed::build_bed(&scene, None).map_err(|e| e.to_string())?,
+    };
+    DemSolver::new(&scene, p).map_err(|e| e.to_string())
+}
+
+/// `hotbed bench ranks`: for each bed (lattices of `particles`, then the prepared beds of
+/// `scenes`), threads then ranks then threads then ranks (the best of two each, so that both
+/// see the same machine).
+pub fn ranks(
+    particles: &[usize],
+    scenes: &[String],
+    ranks: usize,
+    steps: usize,
+) -> Result<(), String> {
     println!(
-        "DEM ranks bench: 2 mm glass lattice bed under upward gas 1.5 m/s, {steps} communication \
-         steps of 10 DEM steps (dt 2.5e-6 s) with their coupling fields; {ranks} threads vs \
-         {ranks} ranks (threads of this process, one core each, joined by channels)"
+        "DEM ranks bench: upward gas 1.5 m/s, {steps} communication steps of 10 DEM steps \
+         with their coupling fields; {ranks} threads vs {ranks} ranks (threads of this process, \
+         one core each, joined by channels)"
     );
+    let mut beds: Vec<(String, DemSolver)> = Vec::new();
     for &n in particles {
         let scene = bench_scene(bench_height(n));
         let p = jittered_lattice(&scene, n, 7).map_err(|e| e.to_string())?;
         let bed = DemSolver::new(&scene, p).map_err(|e| e.to_string())?;
+        beds.push((format!("2 mm lattice of {n}"), bed));
+    }
+    for name in scenes {
+        beds.push((format!("`{name}` prepared bed"), scene_bed(name)?));
+    }
+    for (label, bed) in beds {
         let (mut a, mut b): (Option<Side>, Option<Side>) = (None, None);
         for _ in 0..2 {
             let x = threaded(&bed, ranks, steps)?;
@@ -138,7 +171,7 @@ pub fn ranks(particles: &[usize], ranks: usize, steps: usize) -> Result<(), Stri
         let (dem_steps, comm_steps) = (t[4].max(1) as f64, t[5].max(1) as f64);
         let psteps = end.len() as f64 * dem_steps;
         println!(
-            "{:>8} particles: {ranks} threads {:.3} s ({:.3e} p-steps/s), {ranks} ranks {:.3} s \
+            "{label}, {} particles: {ranks} threads {:.3} s ({:.3e} p-steps/s), {ranks} ranks {:.3} s \
              ({:.3e} p-steps/s), ranks/threads {:.2}; same bits: {}",
             end.len(),
             a.seconds,
