@@ -13,6 +13,8 @@ pub mod checkpoint;
 pub mod cosim;
 pub mod export;
 pub mod interrupt;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod outdir;
 pub mod plot;
 pub mod prepare;

@@ -266,14 +266,161 @@ enum Bench {
     },
 }
 
+/// The number of ranks a launcher gave this process (Open MPI's `mpirun`, or a PMI launcher:
+/// MPICH's and Intel MPI's `mpiexec`, `srun --mpi=pmi2`), if it was started by one.
+fn launched_ranks() -> Option<usize> {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.trim().parse().ok())
+}
+
+/// This process's rank by the launcher's environment, if it says.
+fn launched_rank() -> Option<usize> {
+    ["OMPI_COMM_WORLD_RANK", "PMI_RANK"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.trim().parse().ok())
+}
+
+/// Under a launcher with `ranks` > 1: why this command cannot run there, if it cannot.
+fn refuse_ranks(command: Option<&Command>, ranks: usize) -> Option<String> {
+    if cfg!(not(feature = "mpi")) {
+        return Some(format!(
+            "started on {ranks} MPI ranks, but this hotbed was built without the `mpi` feature: \
+             cargo build --release --features mpi"
+        ));
+    }
+    match command {
+        Some(Command::Run {
+            in_process: true, ..
+        }) => None,
+        Some(Command::Run { .. }) | None => Some(format!(
+            "started on {ranks} MPI ranks: only `hotbed run SCENE --in-process` decomposes the \
+             DEM over ranks (the FMUs step in their own libraries and do not); add --in-process, \
+             or run without mpirun"
+        )),
+        Some(_) => Some(format!(
+            "started on {ranks} MPI ranks: only `hotbed run SCENE --in-process` runs under \
+             mpirun; run this command without it"
+        )),
+    }
+}
+
+/// Rank 0's figures of a decomposed run (bytes it sent, time in the collectives), one line.
+#[cfg(feature = "mpi")]
+fn traffic_line(ranks: usize, t: &hotbed::dem::cluster::Traffic) -> String {
+    let get = |a: &std::sync::atomic::AtomicU64| a.load(std::sync::atomic::Ordering::Relaxed);
+    let (dem_steps, comm_steps) = (get(&t.dem_steps), get(&t.comm_steps));
+    let per_dem = |a| get(a) as f64 / dem_steps.max(1) as f64;
+    let per_comm = |a| get(a) as f64 / comm_steps.max(1) as f64;
+    format!(
+        "mpi: {ranks} ranks, {dem_steps} DEM steps in {comm_steps} communication steps; rank 0 \
+         sent {:.0} B per DEM step (ghosts {:.0}, reductions {:.0}) and {:.0} B per \
+         communication step (gas, heat rates and coupling sums {:.0}, neighbour-list rebuilds \
+         {:.0}, whole windows handed out {:.0}, refreshes {:.0}); {:.3} s in collectives \
+         ({:.1} us per DEM step)",
+        per_dem(&t.ghosts) + per_dem(&t.reductions),
+        per_dem(&t.ghosts),
+        per_dem(&t.reductions),
+        per_comm(&t.macro_steps)
+            + per_comm(&t.rebuilds)
+            + per_comm(&t.handouts)
+            + per_comm(&t.refreshes),
+        per_comm(&t.macro_steps),
+        per_comm(&t.rebuilds),
+        per_comm(&t.handouts),
+        per_comm(&t.refreshes),
+        get(&t.wait_ns) as f64 * 1e-9,
+        per_dem(&t.wait_ns) * 1e-3,
+    )
+}
+
 fn main() -> ExitCode {
     env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("warn")).init();
     let cli = Cli::parse();
+    // Under mpirun: only `run --in-process` decomposes (every rank refuses anything else;
+    // rank 0 says why).
+    let ranks = launched_ranks();
+    if let Some(why) = ranks
+        .filter(|&n| n > 1)
+        .and_then(|n| refuse_ranks(cli.command.as_ref(), n))
+    {
+        if launched_rank().unwrap_or(0) == 0 {
+            eprintln!("hotbed: error: {why}");
+        }
+        return ExitCode::from(2);
+    }
+    // A decomposed run: every rank initialises MPI; the ranks but 0 step the windows rank 0
+    // hands out and end when it is done; rank 0 runs the scene as without MPI.
+    #[cfg(feature = "mpi")]
+    let mpi = match (ranks, &cli.command) {
+        (
+            Some(_),
+            Some(Command::Run {
+                in_process: true, ..
+            }),
+        ) => match hotbed::mpi::initialize() {
+            Ok((universe, comm)) => {
+                if hotbed::dem::cluster::Comm::rank(&comm) > 0 {
+                    return serve(universe, comm);
+                }
+                let size = hotbed::dem::cluster::Comm::size(&comm);
+                let traffic = hotbed::dem::cluster::install(std::sync::Arc::new(comm));
+                Some((universe, size, traffic))
+            }
+            Err(e) => {
+                eprintln!("hotbed: error: {e}");
+                return ExitCode::from(2);
+            }
+        },
+        _ => None,
+    };
     // SIGINT/SIGTERM: a run stops at its next macro step with a checkpoint; anything else
     // removes its temporary folders and exits.
     if let Err(e) = hotbed::interrupt::install() {
         eprintln!("hotbed: warning: cannot watch for SIGINT/SIGTERM: {e}");
     }
+    let code = dispatch(cli);
+    #[cfg(feature = "mpi")]
+    if let Some((universe, size, traffic)) = mpi {
+        // The other ranks' serve returns; then MPI_Finalize (the universe's drop).
+        hotbed::dem::cluster::finish();
+        if traffic
+            .comm_steps
+            .load(std::sync::atomic::Ordering::Relaxed)
+            > 0
+        {
+            println!("{}", traffic_line(size, &traffic));
+        }
+        drop(universe);
+    }
+    code
+}
+
+/// On a rank but 0: step the windows of rank 0's run until it ends. A signal is rank 0's to
+/// act on (mpirun passes SIGINT/SIGTERM to every rank): rank 0 stops at its next macro step
+/// with a checkpoint and then ends this loop, so here they are ignored.
+#[cfg(feature = "mpi")]
+fn serve(universe: mpi::environment::Universe, comm: hotbed::mpi::MpiComm) -> ExitCode {
+    // SAFETY: setting a signal's disposition to SIG_IGN has no handler to race with; nothing
+    // else in this process has installed one for SIGINT or SIGTERM.
+    unsafe {
+        libc::signal(libc::SIGINT, libc::SIG_IGN);
+        libc::signal(libc::SIGTERM, libc::SIG_IGN);
+    }
+    let rank = hotbed::dem::cluster::Comm::rank(&comm);
+    let r = hotbed::dem::cluster::serve(std::sync::Arc::new(comm));
+    drop(universe);
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hotbed: error: rank {rank}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Run the command.
+fn dispatch(cli: Cli) -> ExitCode {
     let mut exit_code: u8 = 1;
     let result = match cli.command.unwrap_or(Command::Run {
         scene: None,
