@@ -8,7 +8,7 @@
 use crate::bench::dem::{bench_height, bench_scene};
 use crate::dem::bed::jittered_lattice;
 use crate::dem::cluster::{self, Comm, Session, ThreadComm, Traffic};
-use crate::dem::solver::partition;
+use crate::dem::solver::{chunk_work, partition_by_work};
 use crate::dem::{DemSolver, GasFields};
 use std::sync::Arc;
 use std::time::Instant;
@@ -41,7 +41,10 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool, String> {
 struct Side {
     seconds: f64,
     state: Vec<u8>,
+    /// All ranks' counters added.
     traffic: [u64; 9],
+    /// Each rank's time in collectives \[s\].
+    waits: Vec<f64>,
 }
 
 /// `steps` communication steps (10 DEM steps each) on `threads` threads.
@@ -62,6 +65,7 @@ fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, Strin
         seconds,
         state: bincode::serialize(&s).map_err(|e| e.to_string())?,
         traffic: [0; 9],
+        waits: Vec::new(),
     })
 }
 
@@ -69,13 +73,14 @@ fn threaded(bed: &DemSolver, threads: usize, steps: usize) -> Result<Side, Strin
 fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, String> {
     let mut comms = ThreadComm::group(ranks).into_iter();
     let root: Arc<dyn Comm> = Arc::new(comms.next().ok_or("no ranks")?);
-    // One set of counters for all ranks: what they send in all.
+    // Counters per rank.
     let traffic = Arc::new(Traffic::default());
     let workers: Vec<_> = comms
         .map(|c| {
-            let t = traffic.clone();
-            std::thread::spawn(move || -> Result<(), String> {
-                pool(1)?.install(|| cluster::serve_counted(Arc::new(c), t))
+            std::thread::spawn(move || -> Result<[u64; 9], String> {
+                let t = Arc::new(Traffic::default());
+                pool(1)?.install(|| cluster::serve_counted(Arc::new(c), t.clone()))?;
+                Ok(t.snapshot())
             })
         })
         .collect();
@@ -97,14 +102,24 @@ fn decomposed(bed: &DemSolver, ranks: usize, steps: usize) -> Result<Side, Strin
     // The particles come back from the ranks for the comparison (not timed).
     session.refresh(&mut s);
     session.quit();
+    let mut all = traffic.snapshot();
+    let mut waits = vec![all[6] as f64 * 1e-9];
     for w in workers {
-        w.join().map_err(|_| "a rank panicked")??;
+        let t = w.join().map_err(|_| "a rank panicked")??;
+        waits.push(t[6] as f64 * 1e-9);
+        for (a, b) in all.iter_mut().zip(t) {
+            *a += b;
+        }
     }
+    // Steps are counted on rank 0 only.
+    all[4] = traffic.snapshot()[4];
+    all[5] = traffic.snapshot()[5];
     r?;
     Ok(Side {
         seconds,
         state: bincode::serialize(&s).map_err(|e| e.to_string())?,
-        traffic: traffic.snapshot(),
+        traffic: all,
+        waits,
     })
 }
 
@@ -163,10 +178,15 @@ pub fn ranks(
         }
         let (a, b) = (a.ok_or("no run")?, b.ok_or("no run")?);
         let end: DemSolver = bincode::deserialize(&a.state).map_err(|e| e.to_string())?;
-        let parts = partition(&end.list.chunk_start, ranks);
+        let parts = partition_by_work(&end.list.chunk_start, ranks, &chunk_work(&end.list));
         let owned: Vec<usize> = parts.iter().map(|p| p.own.len()).collect();
-        let mean = end.len() as f64 / ranks as f64;
-        let imbalance = *owned.iter().max().unwrap_or(&0) as f64 / mean - 1.0;
+        let cw = chunk_work(&end.list);
+        let work: Vec<u64> = parts
+            .iter()
+            .map(|p| cw[p.chunks.clone()].iter().sum())
+            .collect();
+        let mean = work.iter().sum::<u64>() as f64 / ranks as f64;
+        let imbalance = *work.iter().max().unwrap_or(&0) as f64 / mean - 1.0;
         let t = b.traffic;
         let (dem_steps, comm_steps) = (t[4].max(1) as f64, t[5].max(1) as f64);
         let psteps = end.len() as f64 * dem_steps;
@@ -185,8 +205,9 @@ pub fn ranks(
             "          the ranks sent {:.0} B per DEM step (ghosts {:.0}, reductions {:.0}), {:.0} B \
              per communication step (gas and heat rates out), {:.0} B in the first hand-out, {:.0} B \
              in rebuilds ({} builds); \
-             a rank waited {:.1} % of the wall time in collectives; {} chunks, owned {:?} (imbalance \
-             {:.1} %)",
+             the ranks waited {:?} % of the wall time in collectives (busy {:.1} % above the \
+             mean at most); {} chunks cut by work (list entries and particles): owned {:?} \
+             particles, work {:.1} % above the mean at most",
             (t[0] + t[1]) as f64 / dem_steps,
             t[0] as f64 / dem_steps,
             t[1] as f64 / dem_steps,
@@ -194,7 +215,15 @@ pub fn ranks(
             t[7],
             t[2],
             end.list.builds,
-            100.0 * t[6] as f64 * 1e-9 / b.seconds / ranks as f64,
+            b.waits
+                .iter()
+                .map(|w| (1000.0 * w / b.seconds).round() / 10.0)
+                .collect::<Vec<_>>(),
+            {
+                let busy: Vec<f64> = b.waits.iter().map(|w| b.seconds - w).collect();
+                let mean = busy.iter().sum::<f64>() / busy.len().max(1) as f64;
+                100.0 * (busy.iter().cloned().fold(0.0, f64::max) / mean - 1.0)
+            },
             end.list.chunks(),
             owned,
             100.0 * imbalance

@@ -37,7 +37,7 @@ mod window_rebuild;
 
 pub use coupling_map::GasAtParticles;
 pub use params::{scene_contact_time, tenth_tc_substeps, DemParams, MAX_OVERLAP_RATIO};
-pub use window::{partition, Part};
+pub use window::{chunk_work, partition, partition_by_work, Part};
 pub(crate) use window::{PassOut, Which, WindowCtx};
 
 use crate::batch::ContactPath;

@@ -34,10 +34,52 @@ pub struct Part {
 /// m r / N .. m (r + 1) / N, so the ranks hold equal numbers of particles to within a chunk.
 pub fn partition(cs: &[u32], ranks: usize) -> Vec<Part> {
     let m = cs.len() - 1;
+    parts_at(cs, &(0..=ranks).map(|r| m * r / ranks).collect::<Vec<_>>())
+}
+
+/// The ranks' parts for the chunks `cs` with `work` per chunk (list entries and particles):
+/// each cut at the chunk boundary nearest an equal share of the work. Which rank owns which
+/// chunks changes no sum (the chunks fix them), so any cut gives the same bits.
+pub fn partition_by_work(cs: &[u32], ranks: usize, work: &[u64]) -> Vec<Part> {
+    let m = cs.len() - 1;
+    let mut prefix = vec![0u128; m + 1];
+    for c in 0..m {
+        prefix[c + 1] = prefix[c] + work.get(c).copied().unwrap_or(1) as u128;
+    }
+    let total = prefix[m];
+    let mut cuts = vec![0usize; ranks + 1];
+    cuts[ranks] = m;
+    for r in 1..ranks {
+        let target = total * r as u128 / ranks as u128;
+        let c = prefix.partition_point(|&p| p < target).min(m);
+        let c = if c > 0 && target - prefix[c - 1] < prefix[c] - target {
+            c - 1
+        } else {
+            c
+        };
+        cuts[r] = c.max(cuts[r - 1]);
+    }
+    parts_at(cs, &cuts)
+}
+
+/// The work of each chunk of a list: its entries and its particles.
+pub fn chunk_work(list: &NeighbourList) -> Vec<u64> {
+    let cs = &list.chunk_start;
+    cs.windows(2)
+        .map(|c| {
+            let (a, b) = (c[0] as usize, c[1] as usize);
+            (list.start[b] - list.start[a]) as u64 + (b - a) as u64
+        })
+        .collect()
+}
+
+/// Parts with rank r owning chunks `cuts[r]..cuts[r + 1]`.
+fn parts_at(cs: &[u32], cuts: &[usize]) -> Vec<Part> {
+    let m = cs.len() - 1;
     let at = |c: usize| cs[c] as usize;
-    (0..ranks)
-        .map(|r| {
-            let (a, b) = (m * r / ranks, m * (r + 1) / ranks);
+    cuts.windows(2)
+        .map(|w| {
+            let (a, b) = (w[0], w[1]);
             if a == b {
                 return Part {
                     lo: at(a),
@@ -670,7 +712,7 @@ impl DemSolver {
         let ranks = ctx.comm.size();
         let mut to = vec![Vec::new(); ranks];
         if let Some(m) = &ctx.mirror {
-            let parts = partition(&m.list.chunk_start, ranks);
+            let parts = partition_by_work(&m.list.chunk_start, ranks, &chunk_work(&m.list));
             for (r, t) in to.iter_mut().enumerate() {
                 *t = bincode::serialize(&(m.cut_window(&parts[r]), &parts))
                     .expect("plain data serializes");

@@ -12,7 +12,7 @@
 //!
 //! No rank holds more than its window and a layer of bins around it.
 
-use super::window::{partition, Part};
+use super::window::{partition_by_work, Part};
 use super::DemSolver;
 use crate::drag::FrozenDrag;
 use crate::neighbour::{bin_counts, chunk_starts, Checked, NeighbourList, WALL_KEY0};
@@ -177,6 +177,8 @@ impl DemSolver {
         }
         near.sort_by_key(|h| (h.1, h.0));
         let mut span = 0u64;
+        // The new list's entries of each own particle (its work in the force pass).
+        let mut entries = vec![0u64; bins.len()];
         for k in 0..bins.len() {
             let i = own.start + k;
             let (xi, ri, ni) = (p.x[i], 0.5 * p.diameter[i], new_of[k]);
@@ -196,9 +198,16 @@ impl DemSolver {
                         let cut = ri + 0.5 * h.3 + skin;
                         if norm2(sub(h.2, xi)) < cut * cut {
                             span = span.max(h.0 - ni);
+                            entries[k] += 1;
                         }
                     }
                 }
+            }
+            if !p.fixed[i] || full_fixed {
+                entries[k] += (0..3)
+                    .flat_map(|a| [xi[a], size[a] - xi[a]])
+                    .filter(|gap| gap - ri < skin)
+                    .count() as u64;
             }
         }
         let span = ctx
@@ -208,7 +217,24 @@ impl DemSolver {
             .max()
             .unwrap_or(0);
         let cs = chunk_starts(n, span as usize);
-        let parts = partition(&cs, ranks);
+        // Cut by work: each chunk's entries and particles, summed over the ranks.
+        let m = cs.len() - 1;
+        let mut work = vec![0u64; m];
+        for (k, &ni) in new_of.iter().enumerate() {
+            let c = cs.partition_point(|&s| s as u64 <= ni) - 1;
+            work[c] += entries[k] + 1;
+        }
+        let mut total = vec![0u64; m];
+        for b in ctx.all_gather(
+            &ctx.traffic.rebuilds,
+            bincode::serialize(&work).expect("serializes"),
+        ) {
+            let w: Vec<u64> = bincode::deserialize(&b).expect("chunk work decodes");
+            for (t, w) in total.iter_mut().zip(w) {
+                *t += w;
+            }
+        }
+        let parts = partition_by_work(&cs, ranks, &total);
 
         // 3. Every particle to the windows that hold it, with its old entries.
         let l = &self.list;
