@@ -250,6 +250,24 @@ enum Bench {
         #[arg(long, default_value = "bench-out/skips")]
         out: PathBuf,
     },
+    /// The DEM decomposed over ranks (threads of this process joined by channels, one core
+    /// each) against the threaded DEM on as many threads, side by side, same bits checked:
+    /// wall times, bytes per DEM step and per communication step, time in collectives, work
+    /// imbalance; and one thread, for the per-core rate.
+    Ranks {
+        /// Lattice beds of 2 mm glass of these particle counts.
+        #[arg(long, value_delimiter = ',', default_value = "60000")]
+        particles: Vec<usize>,
+        /// Also the prepared beds of these presets or scene files.
+        #[arg(long, value_delimiter = ',')]
+        scene: Vec<String>,
+        /// Ranks (and threads of the threaded side).
+        #[arg(long, default_value_t = 2)]
+        ranks: usize,
+        /// Communication steps of 10 DEM steps.
+        #[arg(long, default_value_t = 20)]
+        steps: usize,
+    },
     /// Iterations per macro step of the iterative scheme: constant, Aitken and IQN-ILS side by side.
     Iterations {
         scene: Option<String>,
@@ -661,6 +679,12 @@ fn dispatch(cli: Cli) -> ExitCode {
                 &out,
             )
             .map(|_| ()),
+            Bench::Ranks {
+                particles,
+                scene,
+                ranks,
+                steps,
+            } => hotbed::bench::ranks::ranks(&particles, &scene, ranks.max(1), steps.max(1)),
             Bench::Coupling { scene, t_end } => {
                 hotbed::bench::coupling_study(scene.as_deref().unwrap_or("default"), t_end)
             }

@@ -9,6 +9,7 @@ use crate::dem::cluster::Comm;
 use mpi::collective::{CommunicatorCollectives, Root};
 use mpi::datatype::{Partition, PartitionMut};
 use mpi::environment::Universe;
+use mpi::point_to_point::{Destination, Source};
 use mpi::topology::{Communicator, SimpleCommunicator};
 use mpi::{Count, Threading};
 use std::sync::Mutex;
@@ -152,6 +153,29 @@ impl Comm for MpiComm {
             world.all_gather_varcount_into(&mine[..], &mut r);
         }
         split(all, &counts)
+    }
+
+    fn send(&self, to: usize, bytes: Vec<u8>) {
+        assert!(
+            to < self.size && to != self.rank,
+            "send: to rank {to} from {}",
+            self.rank
+        );
+        let world = self.world();
+        let bytes = allocated(bytes);
+        let _ = count(bytes.len());
+        world.process_at_rank(to as i32).send(&bytes[..]);
+    }
+
+    fn recv(&self, from: usize) -> Vec<u8> {
+        assert!(
+            from < self.size && from != self.rank,
+            "recv: from rank {from} on {}",
+            self.rank
+        );
+        let world = self.world();
+        let (v, _status) = world.process_at_rank(from as i32).receive_vec::<u8>();
+        v
     }
 
     fn broadcast(&self, root: usize, bytes: Vec<u8>) -> Vec<u8> {

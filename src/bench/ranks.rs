@@ -166,6 +166,8 @@ pub fn ranks(
     }
     for (label, bed) in beds {
         let (mut a, mut b): (Option<Side>, Option<Side>) = (None, None);
+        // One core, for the scaling model's per-core rate.
+        let one = threaded(&bed, 1, steps)?;
         for _ in 0..2 {
             let x = threaded(&bed, ranks, steps)?;
             let y = decomposed(&bed, ranks, steps)?;
@@ -191,15 +193,17 @@ pub fn ranks(
         let (dem_steps, comm_steps) = (t[4].max(1) as f64, t[5].max(1) as f64);
         let psteps = end.len() as f64 * dem_steps;
         println!(
-            "{label}, {} particles: {ranks} threads {:.3} s ({:.3e} p-steps/s), {ranks} ranks {:.3} s \
+            "{label}, {} particles: 1 thread {:.3} s ({:.3e} p-steps/s); {ranks} threads {:.3} s ({:.3e} p-steps/s), {ranks} ranks {:.3} s \
              ({:.3e} p-steps/s), ranks/threads {:.2}; same bits: {}",
             end.len(),
+            one.seconds,
+            psteps / one.seconds,
             a.seconds,
             psteps / a.seconds,
             b.seconds,
             psteps / b.seconds,
             b.seconds / a.seconds,
-            a.state == b.state
+            a.state == b.state && one.state == a.state
         );
         println!(
             "          the ranks sent {:.0} B per DEM step (ghosts {:.0}, reductions {:.0}), {:.0} B \

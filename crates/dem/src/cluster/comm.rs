@@ -20,6 +20,10 @@ pub trait Comm: Send + Sync {
     fn all_gather(&self, mine: Vec<u8>) -> Vec<Vec<u8>>;
     /// `root`'s bytes on every rank (the others' `bytes` are ignored).
     fn broadcast(&self, root: usize, bytes: Vec<u8>) -> Vec<u8>;
+    /// Send `bytes` to rank `to` (point to point; `to` calls [`Comm::recv`] for it).
+    fn send(&self, to: usize, bytes: Vec<u8>);
+    /// The next bytes rank `from` sends here.
+    fn recv(&self, from: usize) -> Vec<u8>;
 }
 
 /// Bytes this rank sent to other ranks (its own part of a collective not counted), by what
@@ -129,6 +133,16 @@ impl ThreadComm {
 impl Comm for ThreadComm {
     fn rank(&self) -> usize {
         self.rank
+    }
+
+    fn send(&self, to: usize, bytes: Vec<u8>) {
+        assert_ne!(to, self.rank, "send: to this rank itself");
+        let _ = self.to[to].send(bytes);
+    }
+
+    fn recv(&self, from: usize) -> Vec<u8> {
+        assert_ne!(from, self.rank, "recv: from this rank itself");
+        ThreadComm::recv(self, from)
     }
 
     fn size(&self) -> usize {

@@ -672,38 +672,49 @@ impl DemSolver {
             .unwrap_or_default()
     }
 
-    /// Each own particle's kinetic energy, temperature and enthalpy, added on rank 0 in the
-    /// threaded sums' order (collective; None on the other ranks).
+    /// The kinetic energy, temperature and enthalpy sums of all particles in the threaded
+    /// sums' order (a left fold in index order): each rank goes on from the rank before's
+    /// sums over its own particles and passes them on; the last sends them to rank 0
+    /// (collective; None on the other ranks). One message of 24 bytes per rank.
     pub(crate) fn window_sums(&self) -> Option<[f64; 3]> {
         let ctx = self.window.as_ref().expect("a window");
+        let (me, ranks) = (ctx.me(), ctx.parts.len());
+        let decode = |b: Vec<u8>| -> [f64; 3] { bincode::deserialize(&b).expect("sums decode") };
+        // Where std's sum starts (the fold of no values).
+        let start = std::iter::empty::<f64>().sum::<f64>();
+        let mut acc = if me == 0 {
+            [start; 3]
+        } else {
+            let t = std::time::Instant::now();
+            let a = decode(ctx.comm.recv(me - 1));
+            ctx.traffic
+                .add(&ctx.traffic.wait_ns, t.elapsed().as_nanos() as usize);
+            a
+        };
         let p = &self.particles;
         let cp = self.params.cp;
-        let own = self.local().owned;
-        let v: Vec<[f64; 3]> = own
-            .map(|i| {
-                let m = p.mass[i];
-                let d = p.diameter[i];
-                let inertia = m * d * d / 10.0;
-                let ke = 0.5 * m * crate::vec3::norm2(p.v[i])
-                    + 0.5 * inertia * crate::vec3::norm2(p.w[i]);
-                [ke, p.temperature[i], m * cp * p.temperature[i]]
-            })
-            .collect();
-        let mut to = vec![Vec::new(); ctx.parts.len()];
-        to[0] = bincode::serialize(&v).expect("serializes");
-        let got = ctx.all_to_all(&ctx.traffic.macro_steps, to);
-        if ctx.me() != 0 {
-            return None;
+        for i in self.local().owned {
+            let m = p.mass[i];
+            let d = p.diameter[i];
+            let inertia = m * d * d / 10.0;
+            let ke =
+                0.5 * m * crate::vec3::norm2(p.v[i]) + 0.5 * inertia * crate::vec3::norm2(p.w[i]);
+            acc[0] += ke;
+            acc[1] += p.temperature[i];
+            acc[2] += m * cp * p.temperature[i];
         }
-        let all: Vec<[f64; 3]> = got
-            .iter()
-            .flat_map(|b| bincode::deserialize::<Vec<[f64; 3]>>(b).expect("sums decode"))
-            .collect();
-        Some([
-            all.iter().map(|a| a[0]).sum(),
-            all.iter().map(|a| a[1]).sum(),
-            all.iter().map(|a| a[2]).sum(),
-        ])
+        let b = bincode::serialize(&acc).expect("serializes");
+        if ranks == 1 {
+            return Some(acc);
+        }
+        let next = (me + 1) % ranks;
+        ctx.traffic.add(&ctx.traffic.macro_steps, b.len());
+        if me + 1 < ranks {
+            ctx.comm.send(next, b);
+        } else {
+            ctx.comm.send(0, b);
+        }
+        (me == 0).then(|| decode(ctx.comm.recv(ranks - 1)))
     }
 
     /// Hand out the windows of rank 0's mirror (cut anew: after a rebuild the chunks
