@@ -176,6 +176,26 @@ impl DemSolver {
             near.extend(bincode::deserialize::<Vec<Halo>>(b).expect("a halo decodes"));
         }
         near.sort_by_key(|h| (h.1, h.0));
+        // First entry of `near` in bin >= b, for the bins it spans (a table, not a search).
+        let b_near = near.first().map_or(0, |h| h.1 as usize);
+        let mut near_table = vec![0usize; near.last().map_or(0, |h| h.1 as usize + 2 - b_near)];
+        {
+            let mut k = 0;
+            for (b, t) in near_table.iter_mut().enumerate() {
+                while k < near.len() && (near[k].1 as usize) < b_near + b {
+                    k += 1;
+                }
+                *t = k;
+            }
+        }
+        let near_start = |b: u32| -> usize {
+            let b = b as usize;
+            if b < b_near {
+                0
+            } else {
+                near_table.get(b - b_near).copied().unwrap_or(near.len())
+            }
+        };
         let mut span = 0u64;
         // The new list's entries of each own particle (its work in the force pass).
         let mut entries = vec![0u64; bins.len()];
@@ -189,8 +209,7 @@ impl DemSolver {
                 for by in lo[1]..=hi[1] {
                     let first = flat([lo[0], by, bz]);
                     let last = flat([hi[0], by, bz]);
-                    let s = near.partition_point(|h| h.1 < first);
-                    let e = near.partition_point(|h| h.1 <= last);
+                    let (s, e) = (near_start(first), near_start(last + 1));
                     for h in &near[s..e] {
                         if h.0 <= ni || (p.fixed[i] && h.4 && !full_fixed) {
                             continue;
@@ -274,15 +293,24 @@ impl DemSolver {
                 to[s].push(r.clone());
             }
         }
+        // Most particles stay on their rank: those are not serialized.
+        let mut recs = std::mem::take(&mut to[me]);
         let to: Vec<Vec<u8>> = to
             .iter()
-            .map(|v| bincode::serialize(v).expect("serializes"))
+            .map(|v| {
+                if v.is_empty() {
+                    Vec::new()
+                } else {
+                    bincode::serialize(v).expect("serializes")
+                }
+            })
             .collect();
         let got = ctx.all_to_all(&ctx.traffic.rebuilds, to);
-        let mut recs: Vec<Record> = got
-            .iter()
-            .flat_map(|b| bincode::deserialize::<Vec<Record>>(b).expect("records decode"))
-            .collect();
+        for (s, b) in got.iter().enumerate() {
+            if s != me && !b.is_empty() {
+                recs.extend(bincode::deserialize::<Vec<Record>>(b).expect("records decode"));
+            }
+        }
         recs.sort_by_key(|r| r.new);
         let mine = &parts[me];
         assert_eq!(
@@ -348,7 +376,24 @@ impl DemSolver {
         let flat = |b: [usize; 3]| b[0] + nb[0] * (b[1] + nb[1] * b[2]);
         let bins: Vec<usize> = p.x.iter().map(|&x| flat(bin_of(x))).collect();
         // First local index in bin >= b (the window is sorted by bin).
-        let bin_start = |b: usize| bins.partition_point(|&c| c < b);
+        let b0 = bins.first().copied().unwrap_or(0);
+        let mut table = vec![0usize; bins.last().map_or(0, |&b| b + 2 - b0)];
+        {
+            let mut k = 0;
+            for (b, t) in table.iter_mut().enumerate() {
+                while k < m && bins[k] < b0 + b {
+                    k += 1;
+                }
+                *t = k;
+            }
+        }
+        let bin_start = |b: usize| -> usize {
+            if b < b0 {
+                0
+            } else {
+                table.get(b - b0).copied().unwrap_or(m)
+            }
+        };
         let by_old: HashMap<u64, usize> =
             recs.iter().enumerate().map(|(k, r)| (r.old, k)).collect();
         let old_xi = |owner: u64, key: u32| -> V3 {
