@@ -71,6 +71,7 @@ const LAYERS: &[(&str, &[&str])] = &[
     (
         "src",
         &[
+            "mpi",
             "seed",
             "analysis",
             "plot",
@@ -111,10 +112,12 @@ const DEM: &[&str] = &[
     "drag",
     "heat",
     "coupling",
+    "comm",
     "solver",
     "deposit",
     "bed",
     "vtk",
+    "cluster",
     "unit",
 ];
 

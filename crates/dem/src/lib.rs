@@ -24,10 +24,14 @@
 //! * [`bed`]: filling, lattices, saving and loading beds (`bed.dat` in an FMU's resources).
 //! * [`unit`](mod@unit): [`DemUnit`], the FMI co-simulation unit `hotbed_dem`.
 //! * [`vtk`]: particle snapshots.
+//! * [`comm`] (what a message layer between ranks gives: [`comm::Comm`]; ranks as threads for
+//!   tests) and [`cluster`]: the DEM decomposed over ranks, the threaded run's bits for any
+//!   number of them (the windows themselves are `solver/window*.rs`).
 
 pub mod batch;
 pub mod bed;
 pub mod cluster;
+pub mod comm;
 pub mod contact;
 pub mod contact_law;
 pub mod coupling;

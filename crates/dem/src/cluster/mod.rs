@@ -22,10 +22,7 @@
 //! Rank 0 thus holds the whole state at every communication point, so a checkpoint written
 //! under N ranks is the threaded run's, byte for byte, and resumes under any other N.
 
-mod comm;
-
-pub(crate) use comm::sent;
-pub use comm::{Comm, ThreadComm, Traffic};
+pub use crate::comm::{Comm, ThreadComm, Traffic};
 
 use crate::batch::ContactPath;
 use crate::coupling::GasFields;

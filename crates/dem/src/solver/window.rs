@@ -4,7 +4,7 @@
 
 use super::DemSolver;
 use crate::batch::ContactPath;
-use crate::cluster::{sent, Comm, Traffic};
+use crate::comm::{sent, Comm, Traffic};
 use crate::coupling::{DemFields, GasFields};
 use crate::isa::ForceIsa;
 use crate::neighbour::BLOCK;
