@@ -113,6 +113,101 @@ pub(crate) fn bin_counts(size: V3, bin: f64) -> [usize; 3] {
     })
 }
 
+/// The bins of a search: at least d_max + skin wide, counts along each axis.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Bins {
+    pub(crate) nb: [usize; 3],
+    bs: V3,
+}
+
+impl Bins {
+    pub(crate) fn new(size: V3, bin: f64) -> Bins {
+        let nb = bin_counts(size, bin);
+        Bins {
+            nb,
+            bs: std::array::from_fn(|a| size[a] / nb[a] as f64),
+        }
+    }
+
+    /// The bin of centre `x` (outside the box: the nearest bin).
+    #[inline]
+    pub(crate) fn of(&self, x: V3) -> [usize; 3] {
+        let (nb, bs) = (self.nb, self.bs);
+        std::array::from_fn(|a| ((x[a] / bs[a]).floor().max(0.0) as usize).min(nb[a] - 1))
+    }
+
+    /// Bin index in sort order (x fastest, z slowest).
+    #[inline]
+    pub(crate) fn flat(&self, b: [usize; 3]) -> usize {
+        b[0] + self.nb[0] * (b[1] + self.nb[1] * b[2])
+    }
+}
+
+/// Particle `i`'s list entries (partner index, partner key, spring), as every rebuild makes
+/// them (the threaded one and a decomposed run's, [`crate::solver`]): the particles j > i in
+/// the 27 bins around i's, in increasing bin order, closer than r_i + r_j + skin (no pair of
+/// fixed particles unless `full_fixed`), then the walls closer than r_i + skin. The particles
+/// are sorted by bin; `bin_start(b)` is the first index in bin b or above, `old(k)` particle
+/// k's index in the old order, and `old_xi(owner, key)` the old spring of the entry with
+/// `key` of the old particle `owner` (the pair's lower old index). Returns the largest j - i.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+#[inline]
+pub(crate) fn entries_of(
+    i: usize,
+    p: &Particles,
+    bins: &Bins,
+    g: &SearchBox,
+    bin_start: impl Fn(usize) -> usize,
+    old: impl Fn(usize) -> u64,
+    old_xi: impl Fn(u64, u32) -> V3,
+    out: &mut Vec<(u32, u32, V3)>,
+) -> usize {
+    let nb = bins.nb;
+    let mut span = 0;
+    let xi = p.x[i];
+    let ri = 0.5 * p.diameter[i];
+    let oi = old(i);
+    let b = bins.of(xi);
+    let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
+    let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
+    // Bins in increasing flat order: the partners come out sorted by index.
+    for bz in lo[2]..=hi[2] {
+        for by in lo[1]..=hi[1] {
+            let row = nb[0] * (by + nb[1] * bz);
+            let s = bin_start(row + lo[0]).max(i + 1);
+            let e = bin_start(row + hi[0] + 1);
+            for j in s..e {
+                if p.fixed[i] && p.fixed[j] && !g.full_fixed {
+                    continue;
+                }
+                let cut = ri + 0.5 * p.diameter[j];
+                let cut = cut + g.skin;
+                if norm2(sub(p.x[j], xi)) < cut * cut {
+                    let oj = old(j);
+                    let h = if oi < oj {
+                        old_xi(oi, p.id[j])
+                    } else {
+                        old_xi(oj, p.id[i])
+                    };
+                    out.push((j as u32, p.id[j], h));
+                    span = span.max(j - i);
+                }
+            }
+        }
+    }
+    if !p.fixed[i] || g.full_fixed {
+        for a in 0..3 {
+            for (side, gap) in [(0, xi[a]), (1, g.size[a] - xi[a])] {
+                if gap - ri < g.skin {
+                    let w = WALL_KEY0 + 2 * a as u32 + side;
+                    out.push((w, w, old_xi(oi, w)));
+                }
+            }
+        }
+    }
+    span
+}
+
 impl NeighbourList {
     /// Number of entries.
     pub fn len(&self) -> usize {
@@ -174,14 +269,12 @@ impl NeighbourList {
     #[allow(clippy::needless_range_loop)]
     pub fn rebuild(&mut self, p: &mut Particles, g: &SearchBox) -> Vec<u32> {
         let n = p.len();
-        let bin = g.d_max + g.skin;
-        let nb = bin_counts(g.size, bin);
-        let bs: V3 = std::array::from_fn(|a| g.size[a] / nb[a] as f64);
-        let bin_of = |x: V3| -> [usize; 3] {
-            std::array::from_fn(|a| ((x[a] / bs[a]).floor().max(0.0) as usize).min(nb[a] - 1))
-        };
-        let flat = |b: [usize; 3]| b[0] + nb[0] * (b[1] + nb[1] * b[2]);
-        let bins: Vec<u32> = p.x.par_iter().map(|&x| flat(bin_of(x)) as u32).collect();
+        let grid = Bins::new(g.size, g.d_max + g.skin);
+        let nb = grid.nb;
+        let bins: Vec<u32> =
+            p.x.par_iter()
+                .map(|&x| grid.flat(grid.of(x)) as u32)
+                .collect();
         let nbins = nb[0] * nb[1] * nb[2];
         // Counting sort by bin (stable: equal bins keep their order, so it is deterministic).
         let mut bin_start = vec![0u32; nbins + 1];
@@ -201,10 +294,11 @@ impl NeighbourList {
         let old = std::mem::take(self);
         let old_ok = old.start.len() == n + 1;
         // The old spring of the pair (owner's old index, partner key), if the old list had it.
-        let old_xi = |owner: usize, key: u32| -> V3 {
+        let old_xi = |owner: u64, key: u32| -> V3 {
             if !old_ok {
                 return [0.0; 3];
             }
+            let owner = owner as usize;
             let (o0, o1) = (old.start[owner] as usize, old.start[owner + 1] as usize);
             old.key[o0..o1]
                 .iter()
@@ -216,7 +310,6 @@ impl NeighbourList {
         // Per block: (partner, key, xi) of its entries, the entry count of each particle and the
         // largest index distance of a pair.
         type Cand = (u32, u32, V3);
-        let full_fixed = g.full_fixed;
         let blocks: Vec<(Vec<Cand>, Vec<u32>, usize)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|blk| {
@@ -225,47 +318,17 @@ impl NeighbourList {
                 let mut span = 0;
                 for i in blk * BLOCK..((blk + 1) * BLOCK).min(n) {
                     let before = out.len();
-                    let xi = p.x[i];
-                    let ri = 0.5 * p.diameter[i];
-                    let oi = perm[i] as usize;
-                    let b = bin_of(xi);
-                    let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
-                    let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
-                    // Bins in increasing flat order: the partners come out sorted by index.
-                    for bz in lo[2]..=hi[2] {
-                        for by in lo[1]..=hi[1] {
-                            let row = nb[0] * (by + nb[1] * bz);
-                            let s = (bin_start[row + lo[0]] as usize).max(i + 1);
-                            let e = bin_start[row + hi[0] + 1] as usize;
-                            for j in s..e {
-                                if p.fixed[i] && p.fixed[j] && !full_fixed {
-                                    continue;
-                                }
-                                let cut = ri + 0.5 * p.diameter[j];
-                                let cut = cut + g.skin;
-                                if norm2(sub(p.x[j], xi)) < cut * cut {
-                                    let oj = perm[j] as usize;
-                                    let h = if oi < oj {
-                                        old_xi(oi, p.id[j])
-                                    } else {
-                                        old_xi(oj, p.id[i])
-                                    };
-                                    out.push((j as u32, p.id[j], h));
-                                    span = span.max(j - i);
-                                }
-                            }
-                        }
-                    }
-                    if !p.fixed[i] || full_fixed {
-                        for a in 0..3 {
-                            for (side, gap) in [(0, xi[a]), (1, g.size[a] - xi[a])] {
-                                if gap - ri < g.skin {
-                                    let w = WALL_KEY0 + 2 * a as u32 + side;
-                                    out.push((w, w, old_xi(oi, w)));
-                                }
-                            }
-                        }
-                    }
+                    let reach = entries_of(
+                        i,
+                        p,
+                        &grid,
+                        g,
+                        |b| bin_start[b] as usize,
+                        |k| perm[k] as u64,
+                        old_xi,
+                        &mut out,
+                    );
+                    span = span.max(reach);
                     counts.push((out.len() - before) as u32);
                 }
                 (out, counts, span)

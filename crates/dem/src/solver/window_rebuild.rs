@@ -15,7 +15,7 @@
 use super::window::{partition_by_work, Part};
 use super::DemSolver;
 use crate::drag::FrozenDrag;
-use crate::neighbour::{bin_counts, chunk_starts, Checked, NeighbourList, WALL_KEY0};
+use crate::neighbour::{chunk_starts, entries_of, Bins, Checked, NeighbourList, SearchBox};
 use crate::particles::Particles;
 use crate::vec3::{norm2, sub, V3};
 use serde::{Deserialize, Serialize};
@@ -69,12 +69,10 @@ impl DemSolver {
             .iter()
             .map(|b| f64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
             .fold(0.0, f64::max);
-        let nb = bin_counts(size, d_max + skin);
-        let bs: V3 = std::array::from_fn(|a| size[a] / nb[a] as f64);
-        let bin_of = |x: V3| -> [usize; 3] {
-            std::array::from_fn(|a| ((x[a] / bs[a]).floor().max(0.0) as usize).min(nb[a] - 1))
-        };
-        let flat = |b: [usize; 3]| (b[0] + nb[0] * (b[1] + nb[1] * b[2])) as u32;
+        let grid = Bins::new(size, d_max + skin);
+        let nb = grid.nb;
+        let bin_of = |x: V3| grid.of(x);
+        let flat = |b: [usize; 3]| grid.flat(b) as u32;
 
         // 1. New indices. Own particles in (bin, old index) order.
         let bins: Vec<u32> = own.clone().map(|i| flat(bin_of(p.x[i]))).collect();
@@ -320,7 +318,13 @@ impl DemSolver {
             mine.lo,
             mine.hi
         );
-        *self = self.window_from(recs, mine, &parts, &cs, [nb, [0; 3]], bs, full_fixed);
+        let g = SearchBox {
+            size,
+            skin,
+            d_max,
+            full_fixed,
+        };
+        *self = self.window_from(recs, mine, &parts, &cs, &grid, &g);
     }
 
     /// The new window `part` from its particles' records (new index order): its list built as
@@ -332,9 +336,8 @@ impl DemSolver {
         part: &Part,
         parts: &[Part],
         cs: &[u32],
-        [nb, _]: [[usize; 3]; 2],
-        bs: V3,
-        full_fixed: bool,
+        grid: &Bins,
+        g: &SearchBox,
     ) -> DemSolver {
         let m = recs.len();
         let mut p = Particles::default();
@@ -369,13 +372,8 @@ impl DemSolver {
                 heat_rate.push(r.heat_rate.unwrap_or(0.0));
             }
         }
-        let (size, skin) = (self.params.size, self.params.skin);
-        let bin_of = |x: V3| -> [usize; 3] {
-            std::array::from_fn(|a| ((x[a] / bs[a]).floor().max(0.0) as usize).min(nb[a] - 1))
-        };
-        let flat = |b: [usize; 3]| b[0] + nb[0] * (b[1] + nb[1] * b[2]);
-        let bins: Vec<usize> = p.x.iter().map(|&x| flat(bin_of(x))).collect();
-        // First local index in bin >= b (the window is sorted by bin).
+        let bins: Vec<usize> = p.x.iter().map(|&x| grid.flat(grid.of(x))).collect();
+        // First local index in bin >= b (the window is sorted by bin), from a table.
         let b0 = bins.first().copied().unwrap_or(0);
         let mut table = vec![0usize; bins.last().map_or(0, |&b| b + 2 - b0)];
         {
@@ -402,56 +400,20 @@ impl DemSolver {
                 .and_then(|&k| recs[k].entries.iter().find(|e| e.0 == key))
                 .map_or([0.0; 3], |e| e.1)
         };
+        // The left ghost chunk and the own ones are listed (the right ghost's job runs on the
+        // next rank), as the threaded rebuild lists them.
         let listed = part.own.end - part.lo;
         let mut start = Vec::with_capacity(m + 1);
         start.push(0u32);
-        let (mut js, mut keys, mut xis) = (Vec::new(), Vec::new(), Vec::new());
+        let mut out = Vec::new();
         for i in 0..listed {
-            let xi = p.x[i];
-            let ri = 0.5 * p.diameter[i];
-            let oi = recs[i].old;
-            let b = bin_of(xi);
-            let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
-            let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
-            for bz in lo[2]..=hi[2] {
-                for by in lo[1]..=hi[1] {
-                    let row = nb[0] * (by + nb[1] * bz);
-                    let s = bin_start(row + lo[0]).max(i + 1);
-                    let e = bin_start(row + hi[0] + 1);
-                    for j in s..e {
-                        if p.fixed[i] && p.fixed[j] && !full_fixed {
-                            continue;
-                        }
-                        let cut = ri + 0.5 * p.diameter[j] + skin;
-                        if norm2(sub(p.x[j], xi)) < cut * cut {
-                            let oj = recs[j].old;
-                            let h = if oi < oj {
-                                old_xi(oi, p.id[j])
-                            } else {
-                                old_xi(oj, p.id[i])
-                            };
-                            js.push(j as u32);
-                            keys.push(p.id[j]);
-                            xis.push(h);
-                        }
-                    }
-                }
-            }
-            if !p.fixed[i] || full_fixed {
-                for a in 0..3 {
-                    for (side, gap) in [(0, xi[a]), (1, size[a] - xi[a])] {
-                        if gap - ri < skin {
-                            let w = WALL_KEY0 + 2 * a as u32 + side;
-                            js.push(w);
-                            keys.push(w);
-                            xis.push(old_xi(oi, w));
-                        }
-                    }
-                }
-            }
-            start.push(js.len() as u32);
+            entries_of(i, &p, grid, g, bin_start, |k| recs[k].old, old_xi, &mut out);
+            start.push(out.len() as u32);
         }
-        start.resize(m + 1, js.len() as u32);
+        start.resize(m + 1, out.len() as u32);
+        let js: Vec<u32> = out.iter().map(|e| e.0).collect();
+        let keys: Vec<u32> = out.iter().map(|e| e.1).collect();
+        let xis: Vec<V3> = out.iter().map(|e| e.2).collect();
         let c1 = if part.chunks.is_empty() {
             part.first_chunk
         } else {
