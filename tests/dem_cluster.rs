@@ -6,7 +6,7 @@
 
 mod common;
 
-use common::lattice::{solver, solver_mix};
+use common::lattice::{solver, solver_mix, solver_wide};
 use hotbed::dem::cluster::{self, Comm, Session, ThreadComm, Traffic};
 use hotbed::dem::{DemFields, DemSolver, GasFields};
 use hotbed::scene::Integrator;
@@ -50,7 +50,11 @@ fn compared(k: usize) -> bool {
 
 /// Every macro step's [`Step`], stepped on the threads of this process.
 fn threaded(integrator: Integrator, with_gas: bool) -> Vec<Step> {
-    let mut s = bed(integrator);
+    threaded_on(bed(integrator), with_gas)
+}
+
+/// [`threaded`] from the bed `s`.
+fn threaded_on(mut s: DemSolver, with_gas: bool) -> Vec<Step> {
     let h = SUB as f64 * s.params.dt;
     let g = gas(s.kernel.grid.cells());
     (0..STEPS)
@@ -74,6 +78,15 @@ fn decomposed(
     integrator: Integrator,
     with_gas: bool,
 ) -> (Vec<Step>, [u64; 9], Vec<usize>) {
+    decomposed_on(ranks, bed(integrator), with_gas)
+}
+
+/// [`decomposed`] from the bed `s`.
+fn decomposed_on(
+    ranks: usize,
+    mut s: DemSolver,
+    with_gas: bool,
+) -> (Vec<Step>, [u64; 9], Vec<usize>) {
     let mut comms = ThreadComm::group(ranks).into_iter();
     let root: Arc<dyn Comm> = Arc::new(comms.next().unwrap());
     let workers: Vec<_> = comms
@@ -81,7 +94,6 @@ fn decomposed(
         .collect();
     let traffic = Arc::new(Traffic::default());
     let mut session = Session::new(root, traffic.clone());
-    let mut s = bed(integrator);
     let h = SUB as f64 * s.params.dt;
     let g = gas(s.kernel.grid.cells());
     let mut chunks = Vec::new();
@@ -163,6 +175,47 @@ fn euler_with_gas_is_the_threaded_run_on_any_number_of_ranks() {
 #[test]
 fn velocity_verlet_with_gas_is_the_threaded_run_on_any_number_of_ranks() {
     check(Integrator::VelocityVerlet, true);
+}
+
+/// A bed wider than tall: sorted with x slowest, its slabs go across the width, and the
+/// ranks give the threaded run's bits there too.
+#[test]
+fn a_bed_wider_than_tall_is_cut_across_its_width() {
+    let reference = threaded_on(solver_wide(Integrator::Euler), true);
+    let last: DemSolver =
+        bincode::deserialize(reference.last().unwrap().0.as_ref().unwrap()).unwrap();
+    assert!(
+        last.list.chunks() >= 4,
+        "only {} chunks",
+        last.list.chunks()
+    );
+    assert!(
+        last.list.builds > 3,
+        "only {} list builds",
+        last.list.builds
+    );
+    // The sorted order runs across x: the first chunk's particles lie left of the last's.
+    let cs = &last.list.chunk_start;
+    let x_max = |a: usize, b: usize| (a..b).map(|i| last.particles.x[i][0]).fold(0.0, f64::max);
+    let x_min = |a: usize, b: usize| {
+        (a..b)
+            .map(|i| last.particles.x[i][0])
+            .fold(f64::INFINITY, f64::min)
+    };
+    let m = cs.len() - 1;
+    assert!(
+        x_max(cs[0] as usize, cs[1] as usize) < x_min(cs[m - 1] as usize, cs[m] as usize),
+        "the chunks are not slabs across x"
+    );
+    for ranks in [2, 3] {
+        let (got, _, _) = decomposed_on(ranks, solver_wide(Integrator::Euler), true);
+        for (k, (a, b)) in reference.iter().zip(&got).enumerate() {
+            assert!(
+                a.0 == b.0 && a.1 == b.1,
+                "wide bed, {ranks} ranks: the state or fields differ after step {k}"
+            );
+        }
+    }
 }
 
 /// A master that goes back: a copy of the state before a step, the step, the copy put back and

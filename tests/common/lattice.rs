@@ -70,3 +70,41 @@ pub fn solver_mix(integrator: Integrator, mixed: bool) -> DemSolver {
     let kernel = Kernel::new(Grid::new([4, 2, 6], size), 1.0).unwrap();
     DemSolver::with_params(params, p, kernel).unwrap()
 }
+
+/// 6000 particles on a 60 x 10 x 10 lattice in a box wider than tall (0.14 x 0.025 x 0.03 m),
+/// as lively as [`solver`]: the sort, and a decomposed run's slabs, go across x.
+pub fn solver_wide(integrator: Integrator) -> DemSolver {
+    let size = [0.14, 0.025, 0.03];
+    let mut p = Particles::default();
+    let mut rnd = uniform(54321);
+    let s = 1.02 * D;
+    for k in 0..10 {
+        for j in 0..10 {
+            for i in 0..60 {
+                let x = [
+                    0.75 * D + s * i as f64,
+                    0.75 * D + s * j as f64,
+                    0.75 * D + s * k as f64,
+                ];
+                let n = p.len();
+                p.push(x, D, RHO_P, 300.0, false);
+                p.v[n] = [rnd(), rnd(), rnd()];
+            }
+        }
+    }
+    let params = DemParams {
+        contact: ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
+            1.0e4, 3212.7, 0.9, 0.33, 0.3,
+        )),
+        drag: hotbed::dem::drag::DragModel::ErgunWenYu(hotbed::dem::drag::ErgunWenYu),
+        integrator,
+        dt: 5.0e-6,
+        gravity: [0.0, 0.0, -9.81],
+        size,
+        skin: 0.15 * D,
+        cp: 840.0,
+        damping: 0.0,
+    };
+    let kernel = Kernel::new(Grid::new([12, 2, 3], size), 1.0).unwrap();
+    DemSolver::with_params(params, p, kernel).unwrap()
+}

@@ -113,19 +113,32 @@ pub(crate) fn bin_counts(size: V3, bin: f64) -> [usize; 3] {
     })
 }
 
-/// The bins of a search: at least d_max + skin wide, counts along each axis.
+/// The bins of a search: at least d_max + skin wide, counts along each axis, sorted with the
+/// box's longest axis slowest (z where it ties: the order of every preset, whose beds are
+/// tallest), so that runs of the sorted particles are slabs across the longest axis.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Bins {
     pub(crate) nb: [usize; 3],
     bs: V3,
+    /// Axes from fastest to slowest in the sort.
+    order: [usize; 3],
 }
 
 impl Bins {
     pub(crate) fn new(size: V3, bin: f64) -> Bins {
         let nb = bin_counts(size, bin);
+        let longest = (0..3)
+            .rev()
+            .fold(2, |l, a| if size[a] > size[l] { a } else { l });
+        let order = match longest {
+            0 => [1, 2, 0],
+            1 => [0, 2, 1],
+            _ => [0, 1, 2],
+        };
         Bins {
             nb,
             bs: std::array::from_fn(|a| size[a] / nb[a] as f64),
+            order,
         }
     }
 
@@ -136,10 +149,36 @@ impl Bins {
         std::array::from_fn(|a| ((x[a] / bs[a]).floor().max(0.0) as usize).min(nb[a] - 1))
     }
 
-    /// Bin index in sort order (x fastest, z slowest).
+    /// Bin index in sort order.
     #[inline]
     pub(crate) fn flat(&self, b: [usize; 3]) -> usize {
-        b[0] + self.nb[0] * (b[1] + self.nb[1] * b[2])
+        let [f, m, s] = self.order;
+        b[f] + self.nb[f] * (b[m] + self.nb[m] * b[s])
+    }
+
+    /// The 27 bins around bin `b` (clipped at the box) as runs of consecutive bin indices,
+    /// (first, last) each, in increasing order.
+    #[inline]
+    pub(crate) fn rows(&self, b: [usize; 3]) -> impl Iterator<Item = (usize, usize)> + '_ {
+        let [f, m, s] = self.order;
+        let nb = self.nb;
+        let lo = move |a: usize| b[a].saturating_sub(1);
+        let hi = move |a: usize| (b[a] + 1).min(nb[a] - 1);
+        (lo(s)..=hi(s)).flat_map(move |bs| {
+            (lo(m)..=hi(m)).map(move |bm| {
+                let mut c = b;
+                (c[s], c[m], c[f]) = (bs, bm, lo(f));
+                let first = self.flat(c);
+                (first, first + hi(f) - lo(f))
+            })
+        })
+    }
+
+    /// How far apart in index two neighbouring bins lie at most (a layer of bins, a row and
+    /// one).
+    pub(crate) fn layer(&self) -> usize {
+        let [f, m, _] = self.order;
+        self.nb[f] * self.nb[m] + self.nb[f] + 1
     }
 }
 
@@ -162,36 +201,29 @@ pub(crate) fn entries_of(
     old_xi: impl Fn(u64, u32) -> V3,
     out: &mut Vec<(u32, u32, V3)>,
 ) -> usize {
-    let nb = bins.nb;
     let mut span = 0;
     let xi = p.x[i];
     let ri = 0.5 * p.diameter[i];
     let oi = old(i);
-    let b = bins.of(xi);
-    let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
-    let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
-    // Bins in increasing flat order: the partners come out sorted by index.
-    for bz in lo[2]..=hi[2] {
-        for by in lo[1]..=hi[1] {
-            let row = nb[0] * (by + nb[1] * bz);
-            let s = bin_start(row + lo[0]).max(i + 1);
-            let e = bin_start(row + hi[0] + 1);
-            for j in s..e {
-                if p.fixed[i] && p.fixed[j] && !g.full_fixed {
-                    continue;
-                }
-                let cut = ri + 0.5 * p.diameter[j];
-                let cut = cut + g.skin;
-                if norm2(sub(p.x[j], xi)) < cut * cut {
-                    let oj = old(j);
-                    let h = if oi < oj {
-                        old_xi(oi, p.id[j])
-                    } else {
-                        old_xi(oj, p.id[i])
-                    };
-                    out.push((j as u32, p.id[j], h));
-                    span = span.max(j - i);
-                }
+    // Bins in increasing sort order: the partners come out sorted by index.
+    for (first, last) in bins.rows(bins.of(xi)) {
+        let s = bin_start(first).max(i + 1);
+        let e = bin_start(last + 1);
+        for j in s..e {
+            if p.fixed[i] && p.fixed[j] && !g.full_fixed {
+                continue;
+            }
+            let cut = ri + 0.5 * p.diameter[j];
+            let cut = cut + g.skin;
+            if norm2(sub(p.x[j], xi)) < cut * cut {
+                let oj = old(j);
+                let h = if oi < oj {
+                    old_xi(oi, p.id[j])
+                } else {
+                    old_xi(oj, p.id[i])
+                };
+                out.push((j as u32, p.id[j], h));
+                span = span.max(j - i);
             }
         }
     }

@@ -1,8 +1,8 @@
 //! The DEM decomposed over ranks (MPI, or threads of one process for tests), bit-identical to
 //! the threaded run for any number of ranks.
 //!
-//! The threaded force pass already cuts the particles (sorted by bin, z slowest: slabs along
-//! the bed height) into chunks whose pairs reach at most into the next chunk, and fixes the
+//! The threaded force pass already cuts the particles (sorted by bin with the box's longest
+//! axis slowest: slabs across the bed height in every preset) into chunks whose pairs reach at most into the next chunk, and fixes the
 //! order of every sum by the chunks (see [`crate::neighbour`]). A rank owns a run of whole
 //! chunks and holds one more chunk on each side as ghosts (a chunk is at least as long as the
 //! longest pair, so at least one cut-off deep). It runs the contact jobs of its own chunks and

@@ -70,7 +70,6 @@ impl DemSolver {
             .map(|b| f64::from_le_bytes(b[..8].try_into().expect("8 bytes")))
             .fold(0.0, f64::max);
         let grid = Bins::new(size, d_max + skin);
-        let nb = grid.nb;
         let bin_of = |x: V3| grid.of(x);
         let flat = |b: [usize; 3]| grid.flat(b) as u32;
 
@@ -144,7 +143,7 @@ impl DemSolver {
         }
 
         // 2. The longest pair: the particles of the others within a layer of bins.
-        let layer = (nb[0] * nb[1] + nb[0] + 1) as u32;
+        let layer = grid.layer() as u32;
         let to: Vec<Vec<u8>> = ranges
             .iter()
             .enumerate()
@@ -200,23 +199,16 @@ impl DemSolver {
         for k in 0..bins.len() {
             let i = own.start + k;
             let (xi, ri, ni) = (p.x[i], 0.5 * p.diameter[i], new_of[k]);
-            let b = bin_of(xi);
-            let lo: [usize; 3] = std::array::from_fn(|a| b[a].saturating_sub(1));
-            let hi: [usize; 3] = std::array::from_fn(|a| (b[a] + 1).min(nb[a] - 1));
-            for bz in lo[2]..=hi[2] {
-                for by in lo[1]..=hi[1] {
-                    let first = flat([lo[0], by, bz]);
-                    let last = flat([hi[0], by, bz]);
-                    let (s, e) = (near_start(first), near_start(last + 1));
-                    for h in &near[s..e] {
-                        if h.0 <= ni || (p.fixed[i] && h.4 && !full_fixed) {
-                            continue;
-                        }
-                        let cut = ri + 0.5 * h.3 + skin;
-                        if norm2(sub(h.2, xi)) < cut * cut {
-                            span = span.max(h.0 - ni);
-                            entries[k] += 1;
-                        }
+            for (first, last) in grid.rows(bin_of(xi)) {
+                let (s, e) = (near_start(first as u32), near_start(last as u32 + 1));
+                for h in &near[s..e] {
+                    if h.0 <= ni || (p.fixed[i] && h.4 && !full_fixed) {
+                        continue;
+                    }
+                    let cut = ri + 0.5 * h.3 + skin;
+                    if norm2(sub(h.2, xi)) < cut * cut {
+                        span = span.max(h.0 - ni);
+                        entries[k] += 1;
                     }
                 }
             }
