@@ -54,21 +54,7 @@ pub fn solver_mix(integrator: Integrator, mixed: bool) -> DemSolver {
             }
         }
     }
-    let params = DemParams {
-        contact: ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
-            1.0e4, 3212.7, 0.9, 0.33, 0.3,
-        )),
-        drag: hotbed::dem::drag::DragModel::ErgunWenYu(hotbed::dem::drag::ErgunWenYu),
-        integrator,
-        dt: 5.0e-6,
-        gravity: [0.0, 0.0, -9.81],
-        size,
-        skin: 0.15 * D,
-        cp: 840.0,
-        damping: 0.0,
-    };
-    let kernel = Kernel::new(Grid::new([4, 2, 6], size), 1.0).unwrap();
-    DemSolver::with_params(params, p, kernel).unwrap()
+    in_box(integrator, p, size, [4, 2, 6])
 }
 
 /// 6000 particles on a 60 x 10 x 10 lattice in a box wider than tall (0.14 x 0.025 x 0.03 m),
@@ -92,6 +78,12 @@ pub fn solver_wide(integrator: Integrator) -> DemSolver {
             }
         }
     }
+    in_box(integrator, p, size, [12, 2, 3])
+}
+
+/// A solver for particles `p` in a closed box of `size` with a kernel grid of `cells`: glass,
+/// k_n 1e4 N/m, e_n 0.9, dt 5 us, skin 0.15 d.
+fn in_box(integrator: Integrator, p: Particles, size: [f64; 3], cells: [usize; 3]) -> DemSolver {
     let params = DemParams {
         contact: ContactModel::LinearSpringDashpot(LinearSpringDashpot::new(
             1.0e4, 3212.7, 0.9, 0.33, 0.3,
@@ -105,6 +97,6 @@ pub fn solver_wide(integrator: Integrator) -> DemSolver {
         cp: 840.0,
         damping: 0.0,
     };
-    let kernel = Kernel::new(Grid::new([12, 2, 3], size), 1.0).unwrap();
+    let kernel = Kernel::new(Grid::new(cells, size), 1.0).unwrap();
     DemSolver::with_params(params, p, kernel).unwrap()
 }
