@@ -328,6 +328,7 @@ impl DemSolver {
             escaped: escaped.map(|i| (lo + i, self.particles.id[i], self.particles.x[i])),
             moved,
             worst: worst3,
+            stop: false,
         });
         let escaped = found.escaped.map(|(_, id, x)| (id, x));
         let (moved, worst3) = (found.moved, found.worst);

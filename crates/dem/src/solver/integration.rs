@@ -154,8 +154,7 @@ impl DemSolver {
         let p = &self.particles;
         let found = self.reduce_pass(PassOut {
             escaped: i.map(|i| (lo + i, p.id[i], p.x[i])),
-            moved: false,
-            worst: (0.0, u32::MAX, u32::MAX),
+            ..PassOut::default()
         });
         self.exchange_ghosts();
         found.escaped.map(|(_, id, x)| (id, x))

@@ -303,6 +303,7 @@ impl DemSolver {
     ) -> Result<(), DemError> {
         let nsub = self.substeps(h)?;
         self.precomputed = Default::default();
+        self.clear_stop();
         let t0 = self.time;
         match gas {
             Some(gas) => self.heat_particles(gas, h),

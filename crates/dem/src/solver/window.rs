@@ -38,27 +38,42 @@ pub fn partition(cs: &[u32], ranks: usize) -> Vec<Part> {
 }
 
 /// The ranks' parts for the chunks `cs` with `work` per chunk (list entries and particles):
-/// each cut at the chunk boundary nearest an equal share of the work. Which rank owns which
-/// chunks changes no sum (the chunks fix them), so any cut gives the same bits.
+/// contiguous runs of chunks with the busiest rank's work as small as a greedy cut makes it,
+/// a rank's work counting the ghost chunk whose contact job it repeats (the chunk before its
+/// first). Which rank owns which chunks changes no sum (the chunks fix them), so any cut gives
+/// the same bits.
 pub fn partition_by_work(cs: &[u32], ranks: usize, work: &[u64]) -> Vec<Part> {
     let m = cs.len() - 1;
-    let mut prefix = vec![0u128; m + 1];
-    for c in 0..m {
-        prefix[c + 1] = prefix[c] + work.get(c).copied().unwrap_or(1) as u128;
-    }
-    let total = prefix[m];
-    let mut cuts = vec![0usize; ranks + 1];
-    cuts[ranks] = m;
-    for r in 1..ranks {
-        let target = total * r as u128 / ranks as u128;
-        let c = prefix.partition_point(|&p| p < target).min(m);
-        let c = if c > 0 && target - prefix[c - 1] < prefix[c] - target {
-            c - 1
+    let w = |c: usize| work.get(c).copied().unwrap_or(1) as u128;
+    // Ranks a..: the cuts if no rank may pass `limit`, each keeping a chunk for every rank
+    // after it while there are chunks enough; None if the chunks do not fit.
+    let cut = |limit: u128| -> Option<Vec<usize>> {
+        let mut cuts = vec![0usize; ranks + 1];
+        let mut a = 0;
+        for r in 0..ranks {
+            let keep = (ranks - r - 1).min(m - a);
+            let mut b = a;
+            let mut load = if a > 0 { w(a - 1) } else { 0 };
+            while b < m - keep && (b == a || load + w(b) <= limit) {
+                load += w(b);
+                b += 1;
+            }
+            cuts[r + 1] = b;
+            a = b;
+        }
+        (a == m).then_some(cuts)
+    };
+    let total: u128 = (0..m).map(w).sum();
+    let (mut lo, mut hi) = (0u128, 2 * total + 1);
+    while lo < hi {
+        let mid = lo + (hi - lo) / 2;
+        if cut(mid).is_some() {
+            hi = mid;
         } else {
-            c
-        };
-        cuts[r] = c.max(cuts[r - 1]);
+            lo = mid + 1;
+        }
     }
+    let cuts = cut(lo).unwrap_or_else(|| (0..=ranks).map(|r| m * r / ranks).collect());
     parts_at(cs, &cuts)
 }
 
@@ -123,6 +138,11 @@ pub(crate) struct WindowCtx {
     pub(crate) restructured: bool,
     /// The chunk starts of the whole state (n at the end) at the last rebuild.
     pub(crate) chunk_start: Vec<u32>,
+    /// Rank 0: why it was asked to stop, polled before the current DEM step; it goes to the
+    /// other ranks with the step's reductions.
+    pub(crate) stop_asked: Option<String>,
+    /// Whether a rank asked to stop, as the last reduction found.
+    pub(crate) stop_seen: std::sync::atomic::AtomicBool,
 }
 
 impl Clone for WindowCtx {
@@ -138,6 +158,8 @@ impl Clone for WindowCtx {
             fields: None,
             restructured: self.restructured,
             chunk_start: self.chunk_start.clone(),
+            stop_asked: None,
+            stop_seen: Default::default(),
         }
     }
 }
@@ -167,6 +189,8 @@ impl WindowCtx {
             fields: None,
             restructured: false,
             chunk_start: Vec::new(),
+            stop_asked: None,
+            stop_seen: Default::default(),
         })
     }
 
@@ -801,22 +825,20 @@ impl DemSolver {
 
     /// The pass reduction: the first escaped particle (lowest global index: id, position),
     /// whether one moved more than skin/2, the worst overlap (ratio, ids; ties by ids).
-    pub(crate) fn reduce_pass(&self, local: PassOut) -> PassOut {
+    pub(crate) fn reduce_pass(&self, mut local: PassOut) -> PassOut {
         let Some(ctx) = self.window.as_ref() else {
             return local;
         };
+        local.stop = ctx.stop_asked.is_some();
         let b = bincode::serialize(&local).expect("plain data serializes");
         let all: Vec<PassOut> = ctx
             .all_gather(&ctx.traffic.reductions, b)
             .iter()
             .map(|b| bincode::deserialize(b).expect("a reduction decodes"))
             .collect();
-        let mut out = PassOut {
-            escaped: None,
-            moved: false,
-            worst: (0.0, u32::MAX, u32::MAX),
-        };
+        let mut out = PassOut::default();
         for o in all {
+            out.stop |= o.stop;
             if let Some(e) = o.escaped {
                 if out.escaped.is_none_or(|f| e.0 < f.0) {
                     out.escaped = Some(e);
@@ -829,20 +851,40 @@ impl DemSolver {
                 out.worst = b;
             }
         }
+        if out.stop {
+            ctx.stop_seen
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
         out
     }
 
-    /// Whether any rank asks to stop (rank 0's `stop`, the others have none).
-    pub(crate) fn window_stop(&self, stop: &dyn Fn() -> Option<String>) -> Option<String> {
-        let Some(ctx) = self.window.as_ref() else {
+    /// Whether to stop before the next DEM step. Decomposed: rank 0 polls `stop` now and
+    /// its answer goes to the others with the step's reductions, so a request stops the
+    /// ranks one DEM step later than it would the threaded run (the step is thrown away
+    /// either way), without a message of its own per step.
+    pub(crate) fn window_stop(&mut self, stop: &dyn Fn() -> Option<String>) -> Option<String> {
+        let Some(ctx) = self.window.as_mut() else {
             return stop();
         };
-        let why = if ctx.me() == 0 { stop() } else { None };
-        let b = ctx.broadcast(
-            &ctx.traffic.reductions,
-            bincode::serialize(&why).expect("plain data serializes"),
-        );
-        bincode::deserialize(&b).expect("a stop request decodes")
+        if ctx.stop_seen.load(std::sync::atomic::Ordering::Relaxed) {
+            return Some(
+                ctx.stop_asked
+                    .clone()
+                    .unwrap_or_else(|| "stopped by rank 0".into()),
+            );
+        }
+        if ctx.me() == 0 && ctx.stop_asked.is_none() {
+            ctx.stop_asked = stop();
+        }
+        None
+    }
+
+    /// A new communication step starts with no stop request.
+    pub(crate) fn clear_stop(&mut self) {
+        if let Some(ctx) = self.window.as_mut() {
+            ctx.stop_asked = None;
+            ctx.stop_seen = Default::default();
+        }
     }
 
     /// Whether some particle moved more than skin/2 since the list build, on any rank.
@@ -855,9 +897,8 @@ impl DemSolver {
                 crate::vec3::norm2(crate::vec3::sub(self.particles.x[i], l.x_ref[i])) > lim
             });
         self.reduce_pass(PassOut {
-            escaped: None,
             moved,
-            worst: (0.0, u32::MAX, u32::MAX),
+            ..PassOut::default()
         })
         .moved
     }
@@ -873,6 +914,19 @@ pub(crate) struct PassOut {
     pub(crate) escaped: Option<(usize, u32, V3)>,
     pub(crate) moved: bool,
     pub(crate) worst: (f64, u32, u32),
+    /// Whether a rank asked to stop.
+    pub(crate) stop: bool,
+}
+
+impl Default for PassOut {
+    fn default() -> Self {
+        PassOut {
+            escaped: None,
+            moved: false,
+            worst: (0.0, u32::MAX, u32::MAX),
+            stop: false,
+        }
+    }
 }
 
 /// Which counter a window transfer goes to.
@@ -1056,5 +1110,52 @@ impl DemSolver {
                 )
             });
         });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The busiest rank's work (with the ghost chunk it repeats) under `parts`.
+    fn busiest(parts: &[Part], work: &[u64]) -> u64 {
+        parts
+            .iter()
+            .map(|p| {
+                let ghost = if p.chunks.start > 0 && !p.chunks.is_empty() {
+                    work[p.chunks.start - 1]
+                } else {
+                    0
+                };
+                ghost + work[p.chunks.clone()].iter().sum::<u64>()
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
+    #[test]
+    fn cuts_by_work_cover_every_chunk_once_and_count_the_ghost_job() {
+        let cs: Vec<u32> = (0..=16).map(|c| c * 100).collect();
+        let uniform = vec![10u64; 16];
+        let parts = partition_by_work(&cs, 2, &uniform);
+        // Rank 1 repeats chunk c - 1: 9 chunks for rank 0, 7 + 1 for rank 1.
+        assert_eq!(parts[0].chunks, 0..9);
+        assert_eq!(parts[1].chunks, 9..16);
+        // Every split of a skewed load: contiguous, complete, and no worse than the even cut.
+        let skewed: Vec<u64> = (0..16).map(|c| 1 + c * c).collect();
+        for ranks in 1..=20 {
+            let parts = partition_by_work(&cs, ranks, &skewed);
+            assert_eq!(parts.len(), ranks);
+            let mut at = 0;
+            for p in &parts {
+                assert_eq!(p.chunks.start, at);
+                at = p.chunks.end;
+                if ranks <= 16 {
+                    assert!(!p.chunks.is_empty(), "{ranks} ranks: an idle rank");
+                }
+            }
+            assert_eq!(at, 16);
+            assert!(busiest(&parts, &skewed) <= busiest(&partition(&cs, ranks), &skewed));
+        }
     }
 }
