@@ -67,7 +67,7 @@ def per_comm_step(case, cores):
     lg = math.log2(ranks) if ranks > 1 else 0.0
     dem = (own + ghost_job) / rate
     halo = (2 * (a + GHOST_BYTES * c / b)) if ranks > 1 else 0.0
-    reduce = 2 * lg * a
+    reduce = lg * a  # one reduction per DEM step (the stop request rides on it)
     rebuild = (own + 2 * c) * REBUILD_PER_PARTICLE / (threads * eff) / STEPS_PER_REBUILD
     rebuild += (7 * lg * a + ranks * a + 2 * c * RECORD_BYTES / b) / STEPS_PER_REBUILD if ranks > 1 else 0.0
     step = dem + halo + reduce + rebuild
