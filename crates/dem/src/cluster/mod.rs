@@ -27,7 +27,7 @@ pub use crate::comm::{Comm, ThreadComm, Traffic};
 use crate::batch::ContactPath;
 use crate::coupling::GasFields;
 use crate::isa::ForceIsa;
-use crate::solver::{Which, WindowCtx};
+use crate::solver::WindowCtx;
 use crate::{DemError, DemSolver};
 use hotbed_model::properties::PropertyLaw;
 use hotbed_model::scene::Skips;
@@ -94,7 +94,7 @@ impl Rank {
                 let w = self.kept.as_mut().ok_or("no window to collect")?;
                 let ctx = w.window.as_mut().expect("a window");
                 ctx.mirror = mirror.map(Box::new);
-                w.collect(Which::Refresh, consumed);
+                w.collect(consumed);
                 let ctx = w.window.as_mut().expect("a window");
                 Ok((ctx.mirror.take().map(|m| *m), Ok(()), None))
             }
@@ -123,7 +123,7 @@ impl Rank {
                             porosity.unwrap_or_default(),
                             mirror.map(Box::new),
                         );
-                        DemSolver::hand_out(ctx, settings, Which::HandOut)
+                        DemSolver::hand_out(ctx, settings)
                     }
                     Some(mut w) => {
                         let ctx = w.window.as_mut().expect("a window");

@@ -159,13 +159,13 @@ impl DemSolver {
     /// Per particle (B_a = beta V/(1-eps) \[kg/s\], H_a = h_eff A \[W/K\]) from the gas
     /// interpolated with the current stencils (which must be current).
     fn coupling_rates(&self, gas: &GasFields, dt_macro: f64) -> Vec<(f64, f64)> {
-        let cells = rate_cells(gas, &self.stencils.porosity);
+        let rg = RateGas::new(gas, &self.stencils.porosity);
         let mut bh = vec![(0.0, 0.0); self.particles.len()];
         let blocks = &self.stencils.blocks;
         bh.par_chunks_mut(BLOCK).enumerate().for_each(|(b, out)| {
             let blk = &blocks[b];
             for (k, o) in out.iter_mut().enumerate() {
-                *o = self.particle_rates(gas, dt_macro, b * BLOCK + k, blk.gather(k, &cells));
+                *o = self.particle_rates(&rg, dt_macro, b * BLOCK + k, blk.gather(k, &rg.cells));
             }
         });
         bh
@@ -175,19 +175,19 @@ impl DemSolver {
     #[inline]
     pub(super) fn particle_rates(
         &self,
-        gas: &GasFields,
+        rg: &RateGas,
         dt_macro: f64,
         i: usize,
         r: [f64; 6],
     ) -> (f64, f64) {
         let p = &self.particles;
-        let props = gas.gas_properties();
+        let (gas, props) = (rg.gas, &rg.props);
         let (drag, cp, cp_p) = (self.params.drag, gas.cp, self.params.cp);
         let d = p.diameter[i];
         let eps = r[4].clamp(EPS_MIN_CLOSURE, 1.0);
         // mu, k_f and Pr at the gas temperature interpolated to the particle.
         let (mu, k_f, pr3) = if props.is_constant() {
-            (gas.mu, gas.k_f, (gas.mu * gas.cp / gas.k_f).cbrt())
+            (gas.mu, gas.k_f, rg.pr3_ref)
         } else {
             let (mu, k_f) = (props.viscosity(r[5]), props.conductivity(r[5]));
             (mu, k_f, (mu * cp / k_f).cbrt())
@@ -230,18 +230,35 @@ impl DemSolver {
     }
 }
 
-/// One record per cell (u, rho, porosity, T) for the heat and drag rates: see interpolate_now.
-pub(super) fn rate_cells(gas: &GasFields, porosity: &[f64]) -> Vec<[f64; 6]> {
-    (0..porosity.len())
-        .map(|c| {
-            [
-                gas.u[0][c],
-                gas.u[1][c],
-                gas.u[2][c],
-                gas.rho[c],
-                porosity[c],
-                gas.t[c],
-            ]
-        })
-        .collect()
+/// What the heat and drag rates of every particle share: one record per cell (u, rho,
+/// porosity, T; see interpolate_now), the gas property law and Pr^(1/3) at the reference
+/// temperature, made once per map.
+pub(super) struct RateGas<'a> {
+    gas: &'a GasFields,
+    pub(super) cells: Vec<[f64; 6]>,
+    props: hotbed_model::properties::GasProperties,
+    pr3_ref: f64,
+}
+
+impl<'a> RateGas<'a> {
+    pub(super) fn new(gas: &'a GasFields, porosity: &[f64]) -> RateGas<'a> {
+        let cells = (0..porosity.len())
+            .map(|c| {
+                [
+                    gas.u[0][c],
+                    gas.u[1][c],
+                    gas.u[2][c],
+                    gas.rho[c],
+                    porosity[c],
+                    gas.t[c],
+                ]
+            })
+            .collect();
+        RateGas {
+            gas,
+            cells,
+            props: gas.gas_properties(),
+            pr3_ref: (gas.mu * gas.cp / gas.k_f).cbrt(),
+        }
+    }
 }

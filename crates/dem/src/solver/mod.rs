@@ -38,7 +38,7 @@ mod window_rebuild;
 pub use coupling_map::GasAtParticles;
 pub use params::{scene_contact_time, tenth_tc_substeps, DemParams, MAX_OVERLAP_RATIO};
 pub use window::{chunk_work, partition, partition_by_work, Part};
-pub(crate) use window::{PassOut, Which, WindowCtx};
+pub(crate) use window::{PassOut, WindowCtx};
 
 use crate::batch::ContactPath;
 use crate::coupling::{GasFields, Kernel};
@@ -247,7 +247,7 @@ impl DemSolver {
         let decomposed = self.window.is_some();
         let rebuild = |s: &mut DemSolver| {
             if decomposed {
-                hotbed_stages::time(Stage::NeighbourRebuild, || s.window_rebuild());
+                hotbed_stages::time(Stage::NeighbourRebuild, || s.distributed_rebuild());
             } else {
                 s.rebuild();
             }

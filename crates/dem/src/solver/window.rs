@@ -287,7 +287,6 @@ struct Collected {
     xi: Vec<V3>,
     touch: Vec<u8>,
     gas: super::GasAtParticles,
-    chunk_walls: Vec<[V3; 6]>,
     /// Heat rates of the coupling fields mapped at the end of the step (empty: none).
     rates: Vec<f64>,
     /// After a rebuild on the ranks: what else rank 0 needs.
@@ -415,11 +414,6 @@ impl DemSolver {
             xi: l.xi[e0..e1].to_vec(),
             touch: l.touch[e0..e1].to_vec(),
             gas: self.gas.slice(own.clone()),
-            chunk_walls: self
-                .window
-                .as_ref()
-                .map(|w| w.chunk_walls.clone())
-                .unwrap_or_default(),
             rates: match &self.window {
                 Some(w) if new_rates => w.new_rates.clone(),
                 _ => self
@@ -469,14 +463,13 @@ impl DemSolver {
     }
 
     /// Put the ranks' collected windows (rank order) back into this whole state, which
-    /// holds everything else as the windows were handed out from it; the wall forces of
-    /// their chunks, added in chunk order from zero as the threaded pass does.
-    fn put_back(&mut self, mut parts: Vec<Collected>) -> [V3; 6] {
+    /// holds everything else as the windows were handed out from it (or, after a rebuild on
+    /// the ranks, gets it from them too).
+    fn put_back(&mut self, mut parts: Vec<Collected>) {
         let n = self.len();
         if parts.iter().any(|c| c.whole.is_some()) {
             self.put_back_structure(&mut parts);
         }
-        let mut wall = [[0.0; 3]; 6];
         let with_gas = parts.iter().any(|c| !c.gas.u.is_empty());
         let with_rates = parts.iter().any(|c| !c.rates.is_empty());
         let mut gas = super::GasAtParticles::default();
@@ -498,18 +491,12 @@ impl DemSolver {
                 gas.append(c.gas);
             }
             rates.extend(c.rates);
-            for cw in &c.chunk_walls {
-                for (w, f) in wall.iter_mut().zip(cw) {
-                    *w = add(*w, *f);
-                }
-            }
         }
         debug_assert!(!with_gas || gas.u.len() == n);
         self.gas = gas;
         if with_rates {
             self.heat_rate = rates;
         }
-        wall
     }
 
     /// The particles' order, fixed quantities and list structure from the ranks, after a
@@ -585,21 +572,21 @@ impl DemSolver {
         }
     }
 
-    /// Collect every rank's own particles on rank 0 (into its mirror); the windows stay.
-    /// Within a step (a rebuild) the step's scalars go too; a refresh (`Which::Refresh`)
-    /// brings a state behind its windows up to them, the heat rates of the last coupling
-    /// fields if `new_rates` (its step took them up).
-    pub(crate) fn collect(&mut self, what: Which, new_rates: bool) {
+    /// Bring rank 0's whole state (its mirror), behind its windows, up to them: every rank
+    /// sends its own particles (the heat rates of the last coupling fields if `new_rates`:
+    /// the whole state took them up); the windows stay. The step's scalars are rank 0's
+    /// already ([`DemSolver::report_step`]).
+    pub(crate) fn collect(&mut self, new_rates: bool) {
         let Some(ctx) = self.window.as_ref() else {
             return;
         };
         let c = bincode::serialize(&self.collected(new_rates)).expect("plain data serializes");
         let mut to = vec![Vec::new(); ctx.parts.len()];
         to[0] = c;
-        let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        let got = ctx.all_to_all(&ctx.traffic.refreshes, to);
+        let ctx = self.window.as_mut().expect("a window");
         // Rank 0's whole state has the structure now.
-        self.window.as_mut().expect("a window").restructured = false;
-        let ctx = self.window.as_ref().expect("a window");
+        ctx.restructured = false;
         if ctx.me() != 0 {
             return;
         }
@@ -607,14 +594,10 @@ impl DemSolver {
             .iter()
             .map(|b| bincode::deserialize(b).expect("a rank's window decodes"))
             .collect();
-        let s = self.scalars();
-        let refresh = matches!(what, Which::Refresh);
-        let ctx = self.window.as_mut().expect("a window");
-        let mirror = ctx.mirror.as_mut().expect("rank 0 holds the mirror");
-        let wall = mirror.put_back(parts);
-        if !refresh {
-            mirror.set_scalars(s, wall);
-        }
+        ctx.mirror
+            .as_mut()
+            .expect("rank 0 holds the mirror")
+            .put_back(parts);
     }
 
     /// The end of a step on every rank: rank 0's whole state takes the step's scalars, the
@@ -743,7 +726,7 @@ impl DemSolver {
 
     /// Hand out the windows of rank 0's mirror (cut anew: after a rebuild the chunks
     /// change); returns this rank's window, holding `ctx`.
-    pub(crate) fn hand_out(mut ctx: Box<WindowCtx>, like: Settings, what: Which) -> DemSolver {
+    pub(crate) fn hand_out(mut ctx: Box<WindowCtx>, like: Settings) -> DemSolver {
         let ranks = ctx.comm.size();
         let mut to = vec![Vec::new(); ranks];
         if let Some(m) = &ctx.mirror {
@@ -753,7 +736,7 @@ impl DemSolver {
                     .expect("plain data serializes");
             }
         }
-        let got = ctx.all_to_all(what.counter(&ctx.traffic), to);
+        let got = ctx.all_to_all(&ctx.traffic.handouts, to);
         let (mut w, parts): (DemSolver, Vec<Part>) =
             bincode::deserialize(&got[0]).expect("rank 0's window decodes");
         (w.skips, w.contact_path, w.force_isa) = like;
@@ -775,11 +758,6 @@ impl DemSolver {
         let mut e = self.cut_window(&none);
         e.list.chunk_start = vec![0];
         e
-    }
-
-    /// The collective neighbour-list rebuild, on every rank ([`super::window_rebuild`]).
-    pub(crate) fn window_rebuild(&mut self) {
-        self.distributed_rebuild();
     }
 
     /// The ghosts' positions, velocities, spins and temperatures from their owners.
@@ -929,22 +907,6 @@ impl Default for PassOut {
     }
 }
 
-/// Which counter a window transfer goes to.
-#[derive(Clone, Copy, Debug)]
-pub(crate) enum Which {
-    HandOut,
-    Refresh,
-}
-
-impl Which {
-    fn counter(self, t: &Traffic) -> &std::sync::atomic::AtomicU64 {
-        match self {
-            Which::HandOut => &t.handouts,
-            Which::Refresh => &t.refreshes,
-        }
-    }
-}
-
 impl PartialEq for WindowCtx {
     /// A window's place takes no part in comparisons of states.
     fn eq(&self, _: &WindowCtx) -> bool {
@@ -1057,7 +1019,7 @@ impl DemSolver {
             let porosity = self.porosity_of(&blocks);
             let ctx = self.window.as_ref().expect("a window");
             // The rates of the particles of the owned blocks (local a0..).
-            let cells = super::coupling_map::rate_cells(gas, &porosity);
+            let rg = super::coupling_map::RateGas::new(gas, &porosity);
             let (b0, blks) = &blocks;
             let a0 = b0 * BLOCK - ctx.part().lo;
             let rates: Vec<Vec<(f64, f64)>> = blks
@@ -1066,7 +1028,7 @@ impl DemSolver {
                 .map(|(k, blk)| {
                     let a = a0 + k * BLOCK;
                     (0..blk.len())
-                        .map(|q| self.particle_rates(gas, h, a + q, blk.gather(q, &cells)))
+                        .map(|q| self.particle_rates(&rg, h, a + q, blk.gather(q, &rg.cells)))
                         .collect()
                 })
                 .collect();
@@ -1086,8 +1048,8 @@ impl DemSolver {
             let mut new_rates: Vec<f64> = head
                 .clone()
                 .map(|i| {
-                    let r = blk.gather(i - head.start, &cells);
-                    self.particle_rates(gas, h, i, r).1
+                    let r = blk.gather(i - head.start, &rg.cells);
+                    self.particle_rates(&rg, h, i, r).1
                 })
                 .collect();
             if own.end > head.end {

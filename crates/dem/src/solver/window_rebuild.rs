@@ -173,26 +173,8 @@ impl DemSolver {
             near.extend(bincode::deserialize::<Vec<Halo>>(b).expect("a halo decodes"));
         }
         near.sort_by_key(|h| (h.1, h.0));
-        // First entry of `near` in bin >= b, for the bins it spans (a table, not a search).
-        let b_near = near.first().map_or(0, |h| h.1 as usize);
-        let mut near_table = vec![0usize; near.last().map_or(0, |h| h.1 as usize + 2 - b_near)];
-        {
-            let mut k = 0;
-            for (b, t) in near_table.iter_mut().enumerate() {
-                while k < near.len() && (near[k].1 as usize) < b_near + b {
-                    k += 1;
-                }
-                *t = k;
-            }
-        }
-        let near_start = |b: u32| -> usize {
-            let b = b as usize;
-            if b < b_near {
-                0
-            } else {
-                near_table.get(b - b_near).copied().unwrap_or(near.len())
-            }
-        };
+        let near_index = BinStarts::new(near.iter().map(|h| h.1 as usize));
+        let near_start = |b: u32| near_index.start(b as usize);
         let mut span = 0u64;
         // The new list's entries of each own particle (its work in the force pass).
         let mut entries = vec![0u64; bins.len()];
@@ -365,25 +347,8 @@ impl DemSolver {
             }
         }
         let bins: Vec<usize> = p.x.iter().map(|&x| grid.flat(grid.of(x))).collect();
-        // First local index in bin >= b (the window is sorted by bin), from a table.
-        let b0 = bins.first().copied().unwrap_or(0);
-        let mut table = vec![0usize; bins.last().map_or(0, |&b| b + 2 - b0)];
-        {
-            let mut k = 0;
-            for (b, t) in table.iter_mut().enumerate() {
-                while k < m && bins[k] < b0 + b {
-                    k += 1;
-                }
-                *t = k;
-            }
-        }
-        let bin_start = |b: usize| -> usize {
-            if b < b0 {
-                0
-            } else {
-                table.get(b - b0).copied().unwrap_or(m)
-            }
-        };
+        let index = BinStarts::new(bins.iter().copied());
+        let bin_start = |b: usize| index.start(b);
         let by_old: HashMap<u64, usize> =
             recs.iter().enumerate().map(|(k, r)| (r.old, k)).collect();
         let old_xi = |owner: u64, key: u32| -> V3 {
@@ -446,5 +411,39 @@ impl DemSolver {
         w.all_fixed = self.all_fixed;
         w.window = Some(ctx);
         w
+    }
+}
+
+/// For particles sorted by bin: the first one in bin b or above, for every b (a table over
+/// the bins they span, not a search).
+struct BinStarts {
+    b0: usize,
+    table: Vec<usize>,
+    len: usize,
+}
+
+impl BinStarts {
+    fn new(sorted: impl Iterator<Item = usize> + Clone) -> BinStarts {
+        let len = sorted.clone().count();
+        let b0 = sorted.clone().next().unwrap_or(0);
+        let last = sorted.clone().last();
+        let mut table = vec![0usize; last.map_or(0, |b| b + 2 - b0)];
+        let mut it = sorted.peekable();
+        let mut k = 0;
+        for (b, t) in table.iter_mut().enumerate() {
+            while it.next_if(|&c| c < b0 + b).is_some() {
+                k += 1;
+            }
+            *t = k;
+        }
+        BinStarts { b0, table, len }
+    }
+
+    fn start(&self, b: usize) -> usize {
+        if b < self.b0 {
+            0
+        } else {
+            self.table.get(b - self.b0).copied().unwrap_or(self.len)
+        }
     }
 }
